@@ -1,0 +1,45 @@
+# Two entry points for a fresh clone: `make demo` and `make test`. Both are incremental:
+# the venv is reinstalled only when pyproject.toml changes, and CMake/Ninja rebuild only what changed.
+SHELL := /bin/bash
+PYTHON ?= python3
+VENV := .venv
+PY := $(VENV)/bin/python
+BUILD := build
+STAMP := $(VENV)/.installed
+GENERATOR := $(shell command -v ninja >/dev/null 2>&1 && echo "-G Ninja")
+
+.PHONY: all venv build demo test bench lint clean
+
+all: build
+
+venv: $(STAMP)
+
+$(STAMP): pyproject.toml
+	@test -x $(PY) || $(PYTHON) -m venv $(VENV)
+	$(PY) -m pip install -q --disable-pip-version-check -e '.[dev]'
+	@touch $@
+
+$(BUILD)/CMakeCache.txt: $(STAMP)
+	cmake -S . -B $(BUILD) $(GENERATOR) -DCMAKE_BUILD_TYPE=Release \
+	  -DPython3_EXECUTABLE=$(abspath $(PY)) \
+	  -DCMAKE_PREFIX_PATH="$$($(PY) -m cmeel cmake 2>/dev/null)"
+	@touch $@
+
+build: $(BUILD)/CMakeCache.txt
+	cmake --build $(BUILD) --parallel 2
+
+demo: build
+	$(VENV)/bin/dany run scenarios/squat.toml -o results
+	$(VENV)/bin/dany plot-squat results/squat.csv -o results/squat.png
+
+lint: $(STAMP)
+	$(PY) -m ruff check orchestrator tests bench
+
+test: build lint
+	$(PY) -m pytest -q
+
+bench: build
+	$(PY) bench/run.py
+
+clean:
+	rm -rf $(BUILD) results

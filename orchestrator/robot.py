@@ -1,0 +1,244 @@
+"""Robot description files (robots/*.toml): strict loading and validation, flattened to the
+shared SI parameter names that the FMUs declare (components/kinematics/include/dany/robot_params.hpp).
+
+Every field is checked for its type, its unit and its range; missing and unknown keys are
+errors. Each error is one line that names the file and the key.
+
+Run as `python -m orchestrator.robot --emit-cpp ROBOT.toml -o FILE.cpp` to generate the C++
+default robot embedded in the FMUs, so their start values always equal the robot file's.
+"""
+
+from __future__ import annotations
+
+import argparse
+import difflib
+import math
+import sys
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from orchestrator.errors import DanyError
+from orchestrator.quantities import QuantityError, to_si
+
+LEGS = ("left", "right")
+JOINTS = ("hip_roll", "hip_pitch", "knee", "ankle_pitch", "ankle_roll")
+LINKS = ("hip_bracket", "thigh", "shank", "ankle_bracket", "foot")
+AXES = ("x", "y", "z")
+
+MAX_LENGTH = 1.0  # m: anything longer is not a small biped
+MAX_MASS = 50.0  # kg
+
+
+@dataclass(frozen=True)
+class Robot:
+    """A validated robot description. `parameters` maps the shared names
+    (e.g. 'robot.left.dh[2].a') to SI values, in the canonical order."""
+
+    path: Path
+    name: str
+    description: str
+    parameters: dict[str, float] = field(repr=False)
+
+    def total_mass(self) -> float:
+        return sum(v for k, v in self.parameters.items() if k.endswith(".mass"))
+
+
+class _Reader:
+    """Strict access to one TOML document; every failure names the file and the key."""
+
+    def __init__(self, path: Path) -> None:
+        self.path = path
+
+    def fail(self, key: str, message: str) -> DanyError:
+        return DanyError(f"{self.path}: {key}: {message}" if key else f"{self.path}: {message}")
+
+    def table(self, value: Any, key: str, required: tuple[str, ...], optional: tuple[str, ...] = ()) -> dict:
+        if not isinstance(value, dict):
+            raise self.fail(key, f"expected a table, got {type(value).__name__}")
+        allowed = required + optional
+        for name in value:
+            if name not in allowed:
+                near = difflib.get_close_matches(name, allowed, n=1)
+                hint = f" (did you mean '{near[0]}'?)" if near else f" (expected one of: {', '.join(allowed)})"
+                raise self.fail(_join(key, name), f"unknown key{hint}")
+        for name in required:
+            if name not in value:
+                raise self.fail(_join(key, name), "missing")
+        return value
+
+    def quantity(self, value: Any, key: str, kind: str, lo: float, hi: float, *, lo_open: bool = False) -> float:
+        try:
+            number = to_si(value, kind)
+        except QuantityError as err:
+            raise self.fail(key, str(err)) from None
+        too_low = number <= lo if lo_open else number < lo
+        if too_low or number > hi:
+            bracket = "(" if lo_open else "["
+            raise self.fail(key, f"{number:g} is out of range {bracket}{lo:g}, {hi:g}]")
+        return number
+
+    def string(self, value: Any, key: str) -> str:
+        if not isinstance(value, str):
+            raise self.fail(key, f"expected a string, got {type(value).__name__}")
+        return value
+
+    def array(self, value: Any, key: str, length: int) -> list:
+        if not isinstance(value, list) or len(value) != length:
+            got = f"{len(value)} items" if isinstance(value, list) else type(value).__name__
+            raise self.fail(key, f"expected an array of {length} items, got {got}")
+        return value
+
+
+def _join(key: str, name: str) -> str:
+    return f"{key}.{name}" if key else name
+
+
+def load_robot(path: str | Path) -> Robot:
+    """Load and validate a robot file; raises DanyError with a one-line message."""
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except OSError as err:
+        raise DanyError(f"{path}: cannot read robot file: {err.strerror}") from None
+    try:
+        doc = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as err:
+        raise DanyError(f"{path}: invalid TOML: {err}") from None
+    return _parse(_Reader(path), doc)
+
+
+def _parse(r: _Reader, doc: dict) -> Robot:
+    r.table(doc, "", ("name", "geometry", "legs", "waist", "foot"), ("description",))
+    name = r.string(doc["name"], "name")
+    description = r.string(doc.get("description", ""), "description")
+    params: dict[str, float] = {}
+
+    geometry = r.table(doc["geometry"], "geometry", ("hip_offset",))
+    params["robot.hip_offset"] = r.quantity(
+        geometry["hip_offset"], "geometry.hip_offset", "length", 0, 0.5, lo_open=True
+    )
+
+    legs = r.table(doc["legs"], "legs", LEGS)
+    leg_links: dict[str, dict] = {}
+    for leg in LEGS:
+        key = f"legs.{leg}"
+        table = r.table(legs[leg], key, ("dh", "limits", "links"))
+        _parse_dh(r, table["dh"], f"{key}.dh", f"robot.{leg}.", params)
+        _parse_limits(r, table["limits"], f"{key}.limits", f"robot.{leg}.", params)
+        leg_links[leg] = r.table(table["links"], f"{key}.links", LINKS)
+
+    # Order as in for_each_robot_param: waist, then each leg's links, then the foot.
+    _parse_link(r, doc["waist"], "waist", "robot.waist.", params)
+    for leg in LEGS:
+        for link in LINKS:
+            _parse_link(r, leg_links[leg][link], f"legs.{leg}.links.{link}", f"robot.{leg}.{link}.", params)
+
+    foot = r.table(doc["foot"], "foot", ("toe", "heel", "half_width"))
+    params["robot.foot.toe"] = r.quantity(foot["toe"], "foot.toe", "length", 0, 0.5)
+    params["robot.foot.heel"] = r.quantity(foot["heel"], "foot.heel", "length", 0, 0.5)
+    params["robot.foot.half_width"] = r.quantity(foot["half_width"], "foot.half_width", "length", 0, 0.5, lo_open=True)
+    if params["robot.foot.toe"] + params["robot.foot.heel"] <= 0:
+        raise r.fail("foot", "toe + heel must be > 0 (the sole needs a length)")
+
+    robot = Robot(path=r.path, name=name, description=description, parameters=params)
+    if robot.total_mass() <= 0:
+        raise r.fail("waist.mass", "the robot's total mass must be > 0")
+    return robot
+
+
+def _parse_dh(r: _Reader, rows: Any, key: str, prefix: str, params: dict[str, float]) -> None:
+    r.array(rows, key, len(JOINTS))
+    for i, (row, joint) in enumerate(zip(rows, JOINTS, strict=True), start=1):
+        rkey = f"{key}[{i}]"
+        row = r.table(row, rkey, ("joint", "a", "alpha", "d", "theta_offset"))
+        if r.string(row["joint"], f"{rkey}.joint") != joint:
+            raise r.fail(f"{rkey}.joint", f"expected '{joint}' (rows are in chain order: {', '.join(JOINTS)})")
+        p = f"{prefix}dh[{i}]."
+        params[p + "a"] = r.quantity(row["a"], f"{rkey}.a", "length", 0, MAX_LENGTH)
+        params[p + "alpha"] = r.quantity(row["alpha"], f"{rkey}.alpha", "angle", -math.pi, math.pi)
+        params[p + "d"] = r.quantity(row["d"], f"{rkey}.d", "length", -MAX_LENGTH, MAX_LENGTH)
+        params[p + "theta_offset"] = r.quantity(row["theta_offset"], f"{rkey}.theta_offset", "angle", -math.pi, math.pi)
+
+
+def _parse_limits(r: _Reader, table: Any, key: str, prefix: str, params: dict[str, float]) -> None:
+    r.table(table, key, JOINTS)
+    for joint in JOINTS:
+        jkey = f"{key}.{joint}"
+        lo, hi = r.array(table[joint], jkey, 2)
+        lo = r.quantity(lo, f"{jkey}[0]", "angle", -math.pi, math.pi)
+        hi = r.quantity(hi, f"{jkey}[1]", "angle", -math.pi, math.pi)
+        if lo >= hi:
+            raise r.fail(jkey, f"min {lo:g} rad must be below max {hi:g} rad")
+        params[f"{prefix}{joint}.min"] = lo
+        params[f"{prefix}{joint}.max"] = hi
+
+
+def _parse_link(r: _Reader, table: Any, key: str, prefix: str, params: dict[str, float]) -> None:
+    table = r.table(table, key, ("mass", "com"))
+    params[prefix + "mass"] = r.quantity(table["mass"], f"{key}.mass", "mass", 0, MAX_MASS)
+    com = r.array(table["com"], f"{key}.com", 3)
+    for i, axis in enumerate(AXES):
+        params[f"{prefix}com.{axis}"] = r.quantity(com[i], f"{key}.com[{i}]", "length", -MAX_LENGTH, MAX_LENGTH)
+
+
+def emit_cpp(robot: Robot, source: str) -> str:
+    """C++ source of dany::kinematics::default_robot() (declared in dany/default_robot.hpp)."""
+    rows = "\n".join(f'      {{"{name}", {value!r}}},' for name, value in robot.parameters.items())
+    return f"""// Generated from {source} by orchestrator/robot.py. Do not edit.
+#include "dany/default_robot.hpp"
+#include "dany/robot_params.hpp"
+
+#include <map>
+#include <stdexcept>
+#include <string>
+
+namespace dany::kinematics {{
+
+RobotModel default_robot() {{
+  static const std::map<std::string, double> values = {{
+{rows}
+  }};
+  RobotModel robot;
+  std::size_t visited = 0;
+  for_each_robot_param(robot, [&](const std::string& name, double& value, const char*, const std::string&) {{
+    const auto it = values.find(name);
+    if (it == values.end()) throw std::logic_error("{source} has no value for " + name);
+    value = it->second;
+    ++visited;
+  }});
+  if (visited != values.size()) throw std::logic_error("{source} has parameters the C++ model does not know");
+  return robot;
+}}
+
+const char* default_robot_source() {{ return "{source}"; }}
+
+}}  // namespace dany::kinematics
+"""
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m orchestrator.robot", description="Validate a robot file.")
+    parser.add_argument("robot", type=Path)
+    parser.add_argument("--emit-cpp", action="store_true", help="write the C++ default robot")
+    parser.add_argument("-o", "--output", type=Path, help="output file for --emit-cpp (default: stdout)")
+    args = parser.parse_args(argv)
+    try:
+        robot = load_robot(args.robot)
+    except DanyError as err:
+        print(f"error: {err}", file=sys.stderr)
+        return err.exit_code
+    if not args.emit_cpp:
+        print(f"{args.robot}: ok: {robot.name}, {len(robot.parameters)} parameters, {robot.total_mass():.3f} kg")
+        return 0
+    text = emit_cpp(robot, args.robot.as_posix())
+    if args.output is None:
+        sys.stdout.write(text)
+    elif not args.output.exists() or args.output.read_text() != text:
+        args.output.write_text(text)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

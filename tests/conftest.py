@@ -1,0 +1,19 @@
+"""Shared paths for the test suite. Everything a test needs is built by `make test`."""
+
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parent.parent
+BUILD = ROOT / "build"
+FMU_DIR = BUILD / "fmus"
+TEST_FMU_DIR = BUILD / "test_fmus"
+DEFAULT_ROBOT = ROOT / "robots" / "dany.toml"
+
+
+@pytest.fixture(scope="session")
+def robot_params() -> dict[str, float]:
+    """The default robot file, flattened to the shared SI parameter names."""
+    from orchestrator.robot import load_robot
+
+    return load_robot(DEFAULT_ROBOT).parameters
