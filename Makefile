@@ -30,7 +30,7 @@ build: $(BUILD)/CMakeCache.txt
 
 demo: build
 	$(VENV)/bin/dany run scenarios/squat.toml -o results
-	$(VENV)/bin/dany plot-squat results/squat.csv -o results/squat.png
+	$(VENV)/bin/dany plot results/squat.csv -o results
 
 lint: $(STAMP)
 	$(PY) -m ruff check orchestrator tests bench

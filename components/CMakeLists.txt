@@ -9,5 +9,8 @@ add_custom_command(
   WORKING_DIRECTORY ${PROJECT_SOURCE_DIR}
   COMMENT "Generating the default robot from robots/dany.toml"
   VERBATIM)
+# A custom command's rule reaches only targets of its own directory: this target carries it to
+# dany_default_robot (components/kinematics), which depends on it.
+add_custom_target(dany_generate_default_robot DEPENDS ${DANY_DEFAULT_ROBOT_CPP})
 
 add_subdirectory(kinematics)

@@ -1,0 +1,131 @@
+// The kinematics FMU: forward kinematics of both legs and the whole-robot centre of mass, as a
+// pure feedthrough (no state): joint angles in, foot poses, joint points and the CoM out. The
+// parameters are the robot description (robot_params.hpp), their start values the default robot.
+#include "dany/default_robot.hpp"
+#include "dany/fmu/model.hpp"
+#include "dany/kinematics.hpp"
+#include "dany/robot_params.hpp"
+
+#include <cmath>
+#include <string>
+#include <vector>
+
+namespace {
+
+using namespace dany::fmu;
+namespace k = dany::kinematics;
+
+constexpr k::Leg kLegs[] = {k::Leg::Left, k::Leg::Right};
+constexpr const char* kAxes[] = {"x", "y", "z"};
+
+struct LegOutputs {
+  k::Vec3 foot = k::Vec3::Zero();
+  k::Mat3 R = k::Mat3::Identity();
+  k::Vec3 hip = k::Vec3::Zero(), knee = k::Vec3::Zero(), ankle = k::Vec3::Zero();
+};
+
+class KinematicsModel : public Model {
+ public:
+  void declare(VariableTable& t) override {
+    std::vector<std::string> all_inputs;
+    for (k::Leg leg : kLegs) {
+      const std::string p = std::string(k::leg_name(leg)) + ".";
+      std::vector<std::string> leg_inputs;
+      for (int j = 0; j < k::kJoints; ++j) {
+        leg_inputs.push_back(p + k::joint_name(j));
+        t.input(leg_inputs.back(), q_[index(leg)](j)).unit("rad").description(std::string(k::joint_name(j)) + " joint angle");
+      }
+      all_inputs.insert(all_inputs.end(), leg_inputs.begin(), leg_inputs.end());
+
+      LegOutputs& out = out_[index(leg)];
+      for (int i = 0; i < 3; ++i) {
+        t.output(p + "foot." + kAxes[i], out.foot(i)).unit("m").depends_on(leg_inputs)
+            .description(std::string("foot frame origin, ") + kAxes[i] + " in the waist frame");
+      }
+      for (int r = 0; r < 3; ++r) {
+        for (int c = 0; c < 3; ++c) {
+          const std::string rc = std::to_string(r + 1) + "," + std::to_string(c + 1);
+          t.output(p + "foot.R[" + rc + "]", out.R(r, c)).depends_on(leg_inputs)
+              .description("foot orientation in the waist frame, row,column " + rc);
+        }
+      }
+      const std::pair<const char*, k::Vec3*> points[] = {{"hip", &out.hip}, {"knee", &out.knee}, {"ankle", &out.ankle}};
+      for (const auto& [name, point] : points) {
+        for (int i = 0; i < 3; ++i) {
+          t.output(p + name + "." + kAxes[i], (*point)(i)).unit("m").depends_on(leg_inputs)
+              .description(std::string(name) + " joint point, " + kAxes[i] + " in the waist frame");
+        }
+      }
+    }
+    for (int i = 0; i < 3; ++i) {
+      t.output(std::string("com.") + kAxes[i], com_(i)).unit("m").depends_on(all_inputs)
+          .description(std::string("whole-robot centre of mass, ") + kAxes[i] + " in the waist frame");
+    }
+    k::for_each_robot_param(robot_, [&t](const std::string& name, double& value, const auto& unit, const std::string& what) {
+      t.parameter(name, value).unit(unit).description(what);
+    });
+    t.default_experiment({0, 1, 0.01, 0});
+  }
+
+  Status initialize(Logger& log) override {
+    bool ok = true;
+    auto reject = [&](const std::string& name, double value, const std::string& rule) {
+      log.error(cat("infeasible parameter ", name, " = ", value, ": ", rule));
+      ok = false;
+    };
+    auto ends_with = [](const std::string& s, const std::string& end) {
+      return s.size() >= end.size() && s.compare(s.size() - end.size(), end.size(), end) == 0;
+    };
+    k::for_each_robot_param(robot_, [&](const std::string& name, double& value, const auto&, const std::string&) {
+      if (!std::isfinite(value)) {
+        reject(name, value, "must be finite");
+      } else if (ends_with(name, ".mass") && value < 0) {
+        reject(name, value, "a mass must be >= 0 kg");
+      } else if (ends_with(name, "].a") && value < 0) {
+        reject(name, value, "a DH link length must be >= 0 m");
+      }
+    });
+    if (!(robot_.hip_offset > 0)) reject("robot.hip_offset", robot_.hip_offset, "must be > 0 m");
+    if (!(robot_.foot.half_width > 0)) reject("robot.foot.half_width", robot_.foot.half_width, "must be > 0 m");
+    if (robot_.foot.toe < 0) reject("robot.foot.toe", robot_.foot.toe, "must be >= 0 m");
+    if (robot_.foot.heel < 0) reject("robot.foot.heel", robot_.foot.heel, "must be >= 0 m");
+    for (k::Leg leg : kLegs) {
+      for (int j = 0; j < k::kJoints; ++j) {
+        const k::JointLimit& l = robot_.leg(leg).limits[j];
+        if (!(l.min < l.max)) {
+          const std::string p = std::string("robot.") + k::leg_name(leg) + "." + k::joint_name(j);
+          reject(p + ".min", l.min, cat("must be below ", p, ".max = ", l.max));
+        }
+      }
+    }
+    if (ok && !(k::total_mass(robot_) > 0)) reject("robot.waist.mass", robot_.waist.mass, "the total mass must be > 0 kg");
+    return ok ? Status::OK : Status::Error;
+  }
+
+  void evaluate() override {
+    for (k::Leg leg : kLegs) {
+      const k::JointVector& q = q_[index(leg)];
+      LegOutputs& out = out_[index(leg)];
+      const k::Mat4 foot = k::foot_to_waist(robot_, leg, q);
+      out.foot = foot.block<3, 1>(0, 3);
+      out.R = foot.block<3, 3>(0, 0);
+      const k::LegPoints points = k::leg_points(robot_, leg, q);
+      out.hip = points.hip;
+      out.knee = points.knee;
+      out.ankle = points.ankle;
+    }
+    com_ = k::center_of_mass(robot_, q_[0], q_[1]);
+  }
+
+ private:
+  static int index(k::Leg leg) { return static_cast<int>(leg); }
+
+  k::RobotModel robot_ = k::default_robot();
+  k::JointVector q_[2] = {k::JointVector::Zero(), k::JointVector::Zero()};
+  LegOutputs out_[2];
+  k::Vec3 com_ = k::Vec3::Zero();
+};
+
+}  // namespace
+
+DANY_FMU(KinematicsModel, "kinematics", "Forward kinematics of the Dany walker's legs and its centre of mass")

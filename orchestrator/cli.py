@@ -1,0 +1,140 @@
+"""The `dany` command: run scenarios, inspect FMUs, plot results."""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+from typing import NoReturn
+
+from orchestrator import __version__
+from orchestrator.errors import DanyError
+from orchestrator.fmu import STATUS_NAMES, format_time
+
+
+class _Parser(argparse.ArgumentParser):
+    """Usage errors as one line, like every other error."""
+
+    def error(self, message: str) -> NoReturn:
+        self.exit(2, f"error: {message} (see '{self.prog} --help')\n")
+
+
+def _parser() -> argparse.ArgumentParser:
+    parser = _Parser(prog="dany", description="Co-simulation toolkit for the Dany walker biped.")
+    parser.add_argument("--version", action="version", version=f"dany {__version__}")
+    commands = parser.add_subparsers(dest="command", required=True, metavar="COMMAND", parser_class=_Parser)
+
+    run = commands.add_parser("run", help="run a co-simulation scenario", description=(
+        "Run a scenario (a TOML file, see docs/scenarios.md) and write DIR/<scenario>.csv."))
+    run.add_argument("scenario", type=Path, metavar="SCENARIO")
+    run.add_argument("-o", "--output", type=Path, default=Path("results"), metavar="DIR",
+                     help="directory for the result CSV (default: results)")
+    run.add_argument("--set", action="append", default=[], metavar="FMU.VAR=VALUE",
+                     help="set a parameter or start value, over the scenario's (repeatable)")
+    run.add_argument("--progress", action="store_true",
+                     help="show a progress bar on stderr (the default when stderr is a terminal)")
+
+    info = commands.add_parser("info", help="list an FMU's variables",
+                               description="List the variables of an FMU with their causality, type, unit, "
+                                           "start value and description.")
+    info.add_argument("fmu", type=Path, metavar="FMU")
+
+    plot = commands.add_parser("plot", help="plot a result CSV", description="Plot a result CSV into images.")
+    plot.add_argument("csv", type=Path, metavar="RESULT.csv")
+    plot.add_argument("-o", "--output", type=Path, default=None, metavar="DIR",
+                      help="directory for the images (default: the CSV's directory)")
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    args = _parser().parse_args(argv)
+    try:
+        if args.command == "run":
+            return _run(args)
+        if args.command == "info":
+            return _info(args)
+        return _plot(args)
+    except DanyError as e:
+        print(f"error: {e}", file=sys.stderr)
+        return e.exit_code
+    except KeyboardInterrupt:
+        print("error: interrupted", file=sys.stderr)
+        return 130
+    except BrokenPipeError:  # e.g. `dany info X.fmu | head`
+        sys.stdout = open(os.devnull, "w")  # noqa: SIM115 (keeps the interpreter from failing at exit)
+        return 0
+
+
+def _info(args: argparse.Namespace) -> int:
+    from orchestrator.info import describe_fmu
+
+    print(describe_fmu(args.fmu))
+    return 0
+
+
+def _plot(args: argparse.Namespace) -> int:
+    csv: Path = args.csv
+    if not csv.is_file():
+        raise DanyError(f"result file not found: {csv}")
+    from orchestrator.plots import plot_result
+
+    for path in plot_result(csv, args.output if args.output is not None else csv.parent):
+        print(path)
+    return 0
+
+
+def _run(args: argparse.Namespace) -> int:
+    from orchestrator.master import Master
+    from orchestrator.progress import ProgressBar
+    from orchestrator.results import CsvWriter
+    from orchestrator.scenario import load_scenario
+    from orchestrator.system import build_system
+
+    scenario = load_scenario(args.scenario)
+    system = build_system(scenario, args.set)
+    for warning in system.warnings:
+        print(f"warning: {warning}", file=sys.stderr)
+    sim = scenario.simulation
+    bar = ProgressBar(sim.start, sim.stop) if args.progress or sys.stderr.isatty() else None
+
+    def on_log(fmu: str, status: int, category: str, message: str) -> None:
+        if bar is not None:
+            bar.clear()
+        print(f"FMU '{fmu}' {STATUS_NAMES[status] if status < len(STATUS_NAMES) else status}: {message}",
+              file=sys.stderr)
+
+    path = args.output / f"{scenario.stem}.csv"
+    try:
+        writer = CsvWriter(path, [p.name for p in system.recorded], [p.kind != "Real" for p in system.recorded])
+    except OSError as e:
+        raise DanyError(f"cannot write {path}: {e.strerror or e}") from None
+    master = Master(system, writer, on_log=on_log, progress=bar)
+    try:
+        result = master.run()
+    except DanyError:
+        if bar is not None:
+            bar.clear()
+        last = writer.last_time
+        if last is not None:
+            print(f"partial results up to t={format_time(last)} s: {path} ({writer.rows} rows)")
+        raise
+    if bar is not None:
+        bar.draw(result.end_time)
+        bar.clear()
+
+    simulated = result.end_time - sim.start
+    rtf = simulated / result.wall_time if result.wall_time > 0 else float("inf")
+    names = ", ".join(system.order)
+    print(f"ran {scenario.path}: {len(system.fmus)} FMU{'s' * (len(system.fmus) != 1)} ({names}), "
+          f"{sim.algorithm}")
+    print(f"  {result.steps} steps of {sim.step:g} s, t = {sim.start:g} .. {result.end_time:g} s, "
+          f"wall time {result.wall_time:.3f} s, real-time factor {rtf:.1f}")
+    if result.ended_by is not None:
+        print(f"  ended early by FMU '{result.ended_by}' at t={format_time(result.end_time)} s")
+    warnings = len(system.warnings) + master.log_warnings
+    if warnings:
+        print(f"  {warnings} warning{'s' * (warnings != 1)} (see stderr)")
+    print(f"  wrote {path} ({result.rows} rows, {len(system.recorded)} signals)")
+    return 0

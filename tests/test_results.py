@@ -1,0 +1,53 @@
+"""The result CSV writer: FMI cross-check format, written in blocks, complete after a failure."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from orchestrator.results import CsvWriter, ResultBuffer
+
+
+def test_cross_check_format(tmp_path: Path) -> None:
+    path = tmp_path / "sub" / "r.csv"
+    with CsvWriter(path, ['a.x', 'b."q"', "c.n", "c.flag"], [False, False, True, True]) as writer:
+        row = writer.next_row()
+        row[:] = [0.0, 0.1 + 0.2, -1e-300, 42, 1]
+        row = writer.next_row()
+        row[:] = [0.5, 1 / 3, 2.5, -7, 0]
+    assert path.read_text().splitlines() == [
+        '"time","a.x","b.""q""","c.n","c.flag"',
+        "0.0,0.30000000000000004,-1e-300,42,1",  # shortest round-trip text: full precision
+        "0.5,0.3333333333333333,2.5,-7,0",
+    ]
+    assert float("0.30000000000000004") == 0.1 + 0.2
+
+
+def test_rows_are_written_block_by_block(tmp_path: Path) -> None:
+    path = tmp_path / "r.csv"
+    writer = CsvWriter(path, ["x"], [False], block_rows=4)
+    for k in range(10):
+        writer.next_row()[:] = [k * 0.5, k]
+    assert len(path.read_text().splitlines()) == 1 + 8  # two full blocks are on disk already
+    assert writer.last_time == 4.5 and writer.rows == 10
+    writer.close()
+    writer.close()  # idempotent
+    assert len(path.read_text().splitlines()) == 1 + 10
+
+
+def test_close_after_a_failure_keeps_every_row(tmp_path: Path) -> None:
+    path = tmp_path / "r.csv"
+    with pytest.raises(RuntimeError), CsvWriter(path, ["x"], [False], block_rows=3) as writer:
+        for k in range(5):
+            writer.next_row()[:] = [k, k]
+        raise RuntimeError("an FMU failed")
+    assert path.read_text().splitlines()[-1] == "4.0,4.0"
+
+
+def test_buffer_without_file() -> None:
+    buffer = ResultBuffer(["x"], [False], block_rows=2)
+    assert buffer.last_time is None
+    for k in range(5):
+        buffer.next_row()[:] = [k, 0]
+    assert buffer.rows == 5 and buffer.last_time == 4.0
