@@ -64,7 +64,8 @@ def plot_result(csv_path: Path, out_dir: Path) -> list[Path]:
 
 
 def plot_stick_figure(table: ResultTable, prefix: str, out: Path, instants: int = 5) -> Path:
-    """Side (x-z) and front (y-z) views of both legs at a few instants of the run."""
+    """Side (x-z) and front (y-z) views of both legs at a few instants of the run, drawn in a
+    ground frame: the waist frame shifted down so that the lower foot stands at z = 0."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -77,17 +78,21 @@ def plot_stick_figure(table: ResultTable, prefix: str, out: Path, instants: int 
     rows = np.unique(np.linspace(0, len(table.time) - 1, instants).round().astype(int))
     fig, axes = plt.subplots(2, len(rows), figsize=(2.6 * len(rows), 6.4), sharex="row", sharey=True, squeeze=False)
     com_name = f"{prefix}com.x"
+    ground = np.minimum(table.columns[f"{prefix}left.foot.z"], table.columns[f"{prefix}right.foot.z"])
+    lift = np.array([0.0, 0.0, 1.0])
     for col, row in enumerate(rows):
+        shift = -ground[row] * lift
         for view, (ax, (h, v)) in enumerate(zip(axes[:, col], ((0, 2), (1, 2)), strict=True)):
-            for leg in LEGS:
-                chain = np.array([table.point(prefix, f"{leg}.{p}")[row] for p in POINTS])
-                ax.plot(chain[:, h], chain[:, v], "o-", color=COLOURS[leg], lw=2.5, ms=4, label=f"{leg} leg")
-            hips = np.array([table.point(prefix, f"{leg}.hip")[row] for leg in LEGS])
+            for leg in reversed(LEGS):  # the dashed left leg on top stays visible in the side view
+                chain = np.array([table.point(prefix, f"{leg}.{p}")[row] for p in POINTS]) + shift
+                style = "o-" if leg == "right" else "o--"
+                ax.plot(chain[:, h], chain[:, v], style, color=COLOURS[leg], lw=2.5, ms=4, label=f"{leg} leg")
+            hips = np.array([table.point(prefix, f"{leg}.hip")[row] for leg in LEGS]) + shift
             ax.plot(hips[:, h], hips[:, v], "-", color="0.3", lw=3)  # pelvis
             if com_name in table.columns:
-                com = table.point(prefix, "com")[row]
+                com = table.point(prefix, "com")[row] + shift
                 ax.plot(com[h], com[v], "kx", ms=8, mew=2, label="centre of mass")
-            ax.axhline(-0.36, color="0.75", lw=1, zorder=0)  # ground at the straight-leg foot height
+            ax.axhline(0.0, color="0.6", lw=1.5, zorder=0)  # the ground
             ax.set_aspect("equal")
             ax.grid(alpha=0.3)
             if view == 0:
@@ -95,8 +100,8 @@ def plot_stick_figure(table: ResultTable, prefix: str, out: Path, instants: int 
             ax.set_xlabel("x forward [m]" if view == 0 else "y left [m]")
         axes[0, col].set_xlim(-0.15, 0.25)
         axes[1, col].set_xlim(-0.2, 0.2)
-    axes[0, 0].set_ylabel("side view: z up [m]")
-    axes[1, 0].set_ylabel("front view: z up [m]")
+    axes[0, 0].set_ylabel("side view: height [m]")
+    axes[1, 0].set_ylabel("front view: height [m]")
     handles, labels = axes[0, 0].get_legend_handles_labels()
     fig.legend(handles, labels, loc="lower center", ncol=3, frameon=False)
     fig.suptitle(f"{table.path.name}: leg stick figure")
