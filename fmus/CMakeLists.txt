@@ -75,4 +75,5 @@ function(dany_add_fmu)
   add_custom_target(${id}_fmu ALL DEPENDS ${fmu})
 endfunction()
 
+add_subdirectory(shared)
 add_subdirectory(kinematics)

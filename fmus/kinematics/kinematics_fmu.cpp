@@ -4,9 +4,8 @@
 #include "dany/default_robot.hpp"
 #include "dany/fmu/model.hpp"
 #include "dany/kinematics.hpp"
-#include "dany/robot_params.hpp"
+#include "robot_parameters.hpp"
 
-#include <cmath>
 #include <string>
 #include <vector>
 
@@ -61,45 +60,12 @@ class KinematicsModel : public Model {
       t.output(std::string("com.") + kAxes[i], com_(i)).unit("m").depends_on(all_inputs)
           .description(std::string("whole-robot centre of mass, ") + kAxes[i] + " in the waist frame");
     }
-    k::for_each_robot_param(robot_, [&t](const std::string& name, double& value, const auto& unit, const std::string& what) {
-      t.parameter(name, value).unit(unit).description(what);
-    });
+    declare_robot_parameters(t, robot_);
     t.default_experiment({0, 1, 0.01, 0});
   }
 
   Status initialize(Logger& log) override {
-    bool ok = true;
-    auto reject = [&](const std::string& name, double value, const std::string& rule) {
-      log.error(cat("infeasible parameter ", name, " = ", value, ": ", rule));
-      ok = false;
-    };
-    auto ends_with = [](const std::string& s, const std::string& end) {
-      return s.size() >= end.size() && s.compare(s.size() - end.size(), end.size(), end) == 0;
-    };
-    k::for_each_robot_param(robot_, [&](const std::string& name, double& value, const auto&, const std::string&) {
-      if (!std::isfinite(value)) {
-        reject(name, value, "must be finite");
-      } else if (ends_with(name, ".mass") && value < 0) {
-        reject(name, value, "a mass must be >= 0 kg");
-      } else if (ends_with(name, "].a") && value < 0) {
-        reject(name, value, "a DH link length must be >= 0 m");
-      }
-    });
-    if (!(robot_.hip_offset > 0)) reject("robot.hip_offset", robot_.hip_offset, "must be > 0 m");
-    if (!(robot_.foot.half_width > 0)) reject("robot.foot.half_width", robot_.foot.half_width, "must be > 0 m");
-    if (robot_.foot.toe < 0) reject("robot.foot.toe", robot_.foot.toe, "must be >= 0 m");
-    if (robot_.foot.heel < 0) reject("robot.foot.heel", robot_.foot.heel, "must be >= 0 m");
-    for (k::Leg leg : kLegs) {
-      for (int j = 0; j < k::kJoints; ++j) {
-        const k::JointLimit& l = robot_.leg(leg).limits[j];
-        if (!(l.min < l.max)) {
-          const std::string p = std::string("robot.") + k::leg_name(leg) + "." + k::joint_name(j);
-          reject(p + ".min", l.min, cat("must be below ", p, ".max = ", l.max));
-        }
-      }
-    }
-    if (ok && !(k::total_mass(robot_) > 0)) reject("robot.waist.mass", robot_.waist.mass, "the total mass must be > 0 kg");
-    return ok ? Status::OK : Status::Error;
+    return validate_robot_parameters(robot_, log) ? Status::OK : Status::Error;
   }
 
   void evaluate() override {

@@ -1,0 +1,5 @@
+# FMU glue shared by the components that carry the robot description.
+add_library(dany_fmu_robot_parameters STATIC robot_parameters.cpp)
+target_include_directories(dany_fmu_robot_parameters PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(dany_fmu_robot_parameters PUBLIC dany_fmu_common dany_kinematics dany_default_robot)
+set_target_properties(dany_fmu_robot_parameters PROPERTIES CXX_VISIBILITY_PRESET hidden VISIBILITY_INLINES_HIDDEN ON)
