@@ -12,15 +12,8 @@ from fmpy.util import validate_result
 from fmpy.validation import validate_fmu
 from numpy.typing import NDArray
 
-from tests.conformance.make_reference import (
-    HERE,
-    REFERENCES,
-    Table,
-    case_files,
-    compute_reference,
-    read_csv,
-    read_opt,
-)
+from tests.conformance.make_reference import HERE, REFERENCES, case_files, compute_reference
+from tests.conformance.tables import Table, read_csv, read_opt
 from tests.conftest import FMU_DIR
 
 CASES = sorted(d.name for d in HERE.iterdir() if d.is_dir() and case_files(d.name)[1].exists())
