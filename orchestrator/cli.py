@@ -45,6 +45,14 @@ def _parser() -> argparse.ArgumentParser:
     plot.add_argument("csv", type=Path, metavar="RESULT.csv")
     plot.add_argument("-o", "--output", type=Path, default=None, metavar="DIR",
                       help="directory for the images (default: the CSV's directory)")
+
+    animate = commands.add_parser("animate", help="animate a result CSV as a GIF",
+                                  description="Draw the robot's stick figure (side and front view) over the run.")
+    animate.add_argument("csv", type=Path, metavar="RESULT.csv")
+    animate.add_argument("-o", "--output", type=Path, default=None, metavar="FILE.gif",
+                         help="the GIF to write (default: next to the CSV, <name>.gif)")
+    animate.add_argument("--fps", type=float, default=20.0, help="frames per second (default 20)")
+    animate.add_argument("--speed", type=float, default=1.0, help="playback speed, 2 = twice real time (default 1)")
     return parser
 
 
@@ -55,6 +63,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             return _run(args)
         if args.command == "info":
             return _info(args)
+        if args.command == "animate":
+            return _animate(args)
         return _plot(args)
     except DanyError as e:
         print(f"error: {e}", file=sys.stderr)
@@ -82,6 +92,17 @@ def _plot(args: argparse.Namespace) -> int:
 
     for path in plot_result(csv, args.output if args.output is not None else csv.parent):
         print(path)
+    return 0
+
+
+def _animate(args: argparse.Namespace) -> int:
+    csv: Path = args.csv
+    if not csv.is_file():
+        raise DanyError(f"result file not found: {csv}")
+    from orchestrator.animate import animate_result
+
+    path, frames = animate_result(csv, args.output or csv.with_suffix(".gif"), fps=args.fps, speed=args.speed)
+    print(f"{path} ({frames} frames)")
     return 0
 
 

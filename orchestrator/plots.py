@@ -1,111 +1,169 @@
-"""PNG plots of a result CSV. Figures are drawn from the recorded FMU outputs only (the
-kinematics FMU's joint positions), never from a second kinematics implementation."""
+"""PNG plots of a result CSV: every plot whose signals the result recorded. Figures are drawn
+from recorded FMU outputs only, never from a second implementation of a model."""
 
 from __future__ import annotations
 
-import csv
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
 
 from orchestrator.errors import DanyError
+from orchestrator.result_table import ResultTable
+from orchestrator.stick_figure import COLOURS, LEGS, StickData, StickFigure
 
-LEGS = ("left", "right")
-POINTS = ("hip", "knee", "ankle", "foot")
-COLOURS = {"left": "tab:blue", "right": "tab:red"}
+JOINTS = ("hip_roll", "hip_pitch", "knee", "ankle_pitch", "ankle_roll")
 
 
-class ResultTable:
-    """A result CSV in the FMI cross-check layout: a time column, then one column per signal."""
+def _pyplot():  # noqa: ANN202 (matplotlib has no stable type for the module)
+    import matplotlib
 
-    def __init__(self, path: Path) -> None:
-        self.path = path
-        try:
-            with path.open(newline="") as f:
-                header = next(csv.reader(f), None)
-                if not header or header[0] != "time":
-                    raise DanyError(f'{path}: line 1: expected a header starting with "time"')
-                data = np.loadtxt(f, delimiter=",", ndmin=2)
-        except OSError as err:
-            raise DanyError(f"{path}: cannot read result file: {err.strerror}") from None
-        except ValueError as err:
-            raise DanyError(f"{path}: not a numeric result table: {err}") from None
-        if data.shape[0] == 0:
-            raise DanyError(f"{path}: the result has no rows")
-        if data.shape[1] != len(header):
-            raise DanyError(f"{path}: rows have {data.shape[1]} columns, the header names {len(header)}")
-        self.names = header
-        self.columns = {name: data[:, i] for i, name in enumerate(header)}
-        self.time = self.columns["time"]
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
 
-    def find_prefix(self, suffix: str) -> str | None:
-        """The FMU instance prefix of the first column ending in `suffix` ('kinematics.')."""
-        for name in self.names:
-            if name.endswith(suffix):
-                return name[: -len(suffix)]
-        return None
-
-    def point(self, prefix: str, name: str) -> np.ndarray:
-        """(rows, 3) array of the columns prefix+name+.x/.y/.z."""
-        return np.stack([self.columns[f"{prefix}{name}.{axis}"] for axis in "xyz"], axis=1)
+    return plt
 
 
 def plot_result(csv_path: Path, out_dir: Path) -> list[Path]:
     """Write every plot the result's columns allow; returns the PNG paths."""
     table = ResultTable(Path(csv_path))
     out_dir.mkdir(parents=True, exist_ok=True)
-    written: list[Path] = []
-    prefix = table.find_prefix("left.hip.x")
-    if prefix is not None:
-        written.append(plot_stick_figure(table, prefix, out_dir / f"{Path(csv_path).stem}_stick.png"))
+    stem = Path(csv_path).stem
+    plots: list[tuple[str, Callable[[ResultTable, Path], bool]]] = [
+        ("stick", plot_stick_figure),
+        ("joints", plot_joint_angles),
+        ("feet", plot_foot_trajectories),
+        ("ankle_torque", plot_ankle_torque),
+    ]
+    written = [out for name, plot in plots if plot(table, out := out_dir / f"{stem}_{name}.png")]
     if not written:
-        raise DanyError(f"{csv_path}: nothing to plot: no kinematics joint positions (*.left.hip.x …) recorded")
+        raise DanyError(f"{csv_path}: nothing to plot: no joint angles, joint positions or pendulum torques recorded")
     return written
 
 
-def plot_stick_figure(table: ResultTable, prefix: str, out: Path, instants: int = 5) -> Path:
-    """Side (x-z) and front (y-z) views of both legs at a few instants of the run, drawn in a
-    ground frame: the waist frame shifted down so that the lower foot stands at z = 0."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    needed = [f"{prefix}{leg}.{p}.{a}" for leg in LEGS for p in POINTS for a in "xyz"]
-    missing = [n for n in needed if n not in table.columns]
-    if missing:
-        raise DanyError(f"{table.path}: the stick figure needs column {missing[0]!r}")
+def plot_stick_figure(table: ResultTable, out: Path, instants: int = 5) -> bool:
+    """Side and front views of both legs at a few instants of the run."""
+    if table.find_prefix("left.hip.x") is None:
+        return False
+    data = StickData.from_table(table)
+    plt = _pyplot()
     rows = np.unique(np.linspace(0, len(table.time) - 1, instants).round().astype(int))
-    fig, axes = plt.subplots(2, len(rows), figsize=(2.6 * len(rows), 6.4), sharex="row", sharey=True, squeeze=False)
-    com_name = f"{prefix}com.x"
-    ground = np.minimum(table.columns[f"{prefix}left.foot.z"], table.columns[f"{prefix}right.foot.z"])
-    lift = np.array([0.0, 0.0, 1.0])
+    fig, axes = plt.subplots(2, len(rows), figsize=(2.6 * len(rows), 6.4), sharey=True, squeeze=False)
     for col, row in enumerate(rows):
-        shift = -ground[row] * lift
-        for view, (ax, (h, v)) in enumerate(zip(axes[:, col], ((0, 2), (1, 2)), strict=True)):
-            for leg in reversed(LEGS):  # the dashed left leg on top stays visible in the side view
-                chain = np.array([table.point(prefix, f"{leg}.{p}")[row] for p in POINTS]) + shift
-                style = "o-" if leg == "right" else "o--"
-                ax.plot(chain[:, h], chain[:, v], style, color=COLOURS[leg], lw=2.5, ms=4, label=f"{leg} leg")
-            hips = np.array([table.point(prefix, f"{leg}.hip")[row] for leg in LEGS]) + shift
-            ax.plot(hips[:, h], hips[:, v], "-", color="0.3", lw=3)  # pelvis
-            if com_name in table.columns:
-                com = table.point(prefix, "com")[row] + shift
-                ax.plot(com[h], com[v], "kx", ms=8, mew=2, label="centre of mass")
-            ax.axhline(0.0, color="0.6", lw=1.5, zorder=0)  # the ground
-            ax.set_aspect("equal")
-            ax.grid(alpha=0.3)
-            if view == 0:
-                ax.set_title(f"t = {table.time[row]:.2f} s")
-            ax.set_xlabel("x forward [m]" if view == 0 else "y left [m]")
-        axes[0, col].set_xlim(-0.15, 0.25)
-        axes[1, col].set_xlim(-0.2, 0.2)
+        for ax, view in zip(axes[:, col], ("side", "front"), strict=True):
+            figure = StickFigure(ax, data, view)
+            figure.update(row)
+            centre = float(np.mean([data.legs[leg][row, :, figure.h].mean() for leg in LEGS]))
+            ax.set_xlim(centre - 0.2, centre + 0.2)
+            if col:
+                ax.set_ylabel("")
+        axes[0, col].set_title(f"t = {table.time[row]:.2f} s")
     axes[0, 0].set_ylabel("side view: height [m]")
     axes[1, 0].set_ylabel("front view: height [m]")
     handles, labels = axes[0, 0].get_legend_handles_labels()
     fig.legend(handles, labels, loc="lower center", ncol=3, frameon=False)
-    fig.suptitle(f"{table.path.name}: leg stick figure")
+    fig.suptitle(f"{table.path.name}: stick figure")
     fig.tight_layout(rect=(0, 0.04, 1, 0.97))
     fig.savefig(out, dpi=110)
     plt.close(fig)
-    return out
+    return True
+
+
+def _joint_columns(table: ResultTable) -> tuple[str | None, str | None]:
+    """(actual, commanded) column prefixes: servo positions and gait commands when recorded,
+    else the kinematics FMU's joint inputs as the actual angles."""
+    actual = table.find_prefix("pos.left.hip_roll")
+    actual = f"{actual}pos." if actual is not None else None
+    commanded = table.find_prefix("cmd.left.hip_roll")
+    commanded = f"{commanded}cmd." if commanded is not None else None
+    if actual is None:
+        kin = table.find_prefix("left.hip.x")
+        if kin is not None and table.has(f"{kin}left.hip_roll"):
+            actual = kin
+    return actual, commanded
+
+
+def plot_joint_angles(table: ResultTable, out: Path) -> bool:
+    """All ten joint angles over time (degrees for display), actual and commanded."""
+    actual, commanded = _joint_columns(table)
+    if actual is None and commanded is None:
+        return False
+    plt = _pyplot()
+    fig, axes = plt.subplots(len(JOINTS), 1, figsize=(10, 9), sharex=True)
+    for ax, joint in zip(axes, JOINTS, strict=True):
+        for leg in LEGS:
+            for prefix, style, what in ((actual, "-", "actual"), (commanded, "--", "commanded")):
+                name = f"{prefix}{leg}.{joint}"
+                if prefix is not None and name in table.columns:
+                    ax.plot(table.time, np.degrees(table.columns[name]), style, color=COLOURS[leg], lw=1.2,
+                            label=f"{leg} {what}")
+        ax.set_ylabel(f"{joint} [deg]")
+        ax.grid(alpha=0.3)
+    axes[0].legend(loc="upper right", ncol=4, fontsize=8)
+    axes[-1].set_xlabel("time [s]")
+    fig.suptitle(f"{table.path.name}: joint angles")
+    fig.tight_layout()
+    fig.savefig(out, dpi=110)
+    plt.close(fig)
+    return True
+
+
+def plot_foot_trajectories(table: ResultTable, out: Path) -> bool:
+    """Side view (x-z) of both feet over the ground: the actual feet from the kinematics FMU and,
+    when recorded, the gait's foot targets."""
+    kin = table.find_prefix("left.foot.x")
+    waist = table.find_prefix("waist.x")
+    if kin is None or waist is None:
+        return False
+    travel = table.columns[f"{waist}waist.x"]
+    target = table.find_prefix("target.left.x")
+    ground = min(table.columns[f"{kin}{leg}.foot.z"].min() for leg in LEGS)
+    plt = _pyplot()
+    fig, ax = plt.subplots(figsize=(11, 3.8))
+    for leg in LEGS:
+        ax.plot(travel + table.columns[f"{kin}{leg}.foot.x"], table.columns[f"{kin}{leg}.foot.z"] - ground, "-",
+                color=COLOURS[leg], lw=1.5, label=f"{leg} foot (actual)")
+        if target is not None:
+            tx, tz = (table.columns[f"{target}target.{leg}.{axis}"] for axis in "xz")
+            ax.plot(travel + tx, tz - ground, ":", color=COLOURS[leg], lw=1.2, label=f"{leg} foot target")
+    ax.set_xlabel("x over the ground [m]")
+    ax.set_ylabel("height above the ground [m]")
+    ax.grid(alpha=0.3)
+    ax.legend(loc="upper left", ncol=4, fontsize=8)
+    ax.set_title(f"{table.path.name}: foot trajectories, side view")
+    fig.tight_layout()
+    fig.savefig(out, dpi=110)
+    plt.close(fig)
+    return True
+
+
+def plot_ankle_torque(table: ResultTable, out: Path) -> bool:
+    """The pendulum's required ankle torque against its toe and heel limits (eq. 3.23)."""
+    pend = table.find_prefix("tau_required")
+    if pend is None or not table.has(f"{pend}tau_toe_max", f"{pend}tau_heel_min"):
+        return False
+    plt = _pyplot()
+    fig, ax = plt.subplots(figsize=(11, 4))
+    t = table.time
+    toe, heel, need = (table.columns[f"{pend}{n}"] for n in ("tau_toe_max", "tau_heel_min", "tau_required"))
+    ax.fill_between(t, heel, toe, color="tab:green", alpha=0.15, label="feasible (heel min .. toe max)")
+    ax.plot(t, toe, color="tab:green", lw=1, label="tau_toe_max")
+    ax.plot(t, heel, color="tab:olive", lw=1, label="tau_heel_min")
+    ax.plot(t, need, color="k", lw=1.2, label="tau_required")
+    outside = (need > toe) | (need < heel)
+    if outside.any():
+        ax.plot(t[outside], need[outside], "r.", ms=2, label=f"outside the limits ({outside.mean():.1%} of the time)")
+    finite = np.concatenate([toe, heel, need])
+    finite = finite[np.isfinite(finite)]
+    if finite.size:
+        span = max(float(np.percentile(np.abs(finite), 99.5)), 1e-3)
+        ax.set_ylim(-1.3 * span, 1.3 * span)
+    ax.set_xlabel("time [s]")
+    ax.set_ylabel("ankle torque [N·m]")
+    ax.grid(alpha=0.3)
+    ax.legend(loc="upper right", ncol=3, fontsize=8)
+    ax.set_title(f"{table.path.name}: sagittal ankle torque (inverted pendulum)")
+    fig.tight_layout()
+    fig.savefig(out, dpi=110)
+    plt.close(fig)
+    return True

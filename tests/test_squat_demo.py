@@ -67,3 +67,34 @@ def test_squat_stick_figure_is_written(squat_run: Path) -> None:
     assert str(png) in plot.stdout
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert png.stat().st_size > 20_000
+
+
+def test_squat_animation_has_one_frame_per_twentieth_of_a_second(squat_run: Path) -> None:
+    from PIL import Image
+
+    gif = squat_run / "squat.gif"
+    run = subprocess.run(
+        [sys.executable, "-m", "orchestrator", "animate", str(squat_run / "squat.csv"), "-o", str(gif)],
+        capture_output=True,
+        text=True,
+        cwd=ROOT,
+    )
+    assert run.returncode == 0, run.stderr
+    assert run.stdout == f"{gif} (81 frames)\n"  # t = 0, 0.05, ..., 4 s
+    with Image.open(gif) as image:
+        assert image.n_frames == 81
+        first = image.convert("RGB").getcolors(1 << 16)
+        image.seek(40)
+        middle = image.convert("RGB").getcolors(1 << 16)
+    assert first != middle  # the figure moves
+
+
+def test_animation_refuses_a_non_gif_output(squat_run: Path) -> None:
+    run = subprocess.run(
+        [sys.executable, "-m", "orchestrator", "animate", str(squat_run / "squat.csv"), "-o", str(squat_run / "x.mp4")],
+        capture_output=True,
+        text=True,
+        cwd=ROOT,
+    )
+    assert run.returncode == 2
+    assert run.stderr.startswith("error: ") and "GIF" in run.stderr and "Traceback" not in run.stderr
