@@ -27,6 +27,7 @@ set(DANY_GENERATED_DIR ${CMAKE_BINARY_DIR}/generated)
 file(MAKE_DIRECTORY ${DANY_FMU_OUTPUT_DIR} ${DANY_GENERATED_DIR})
 
 add_subdirectory(components)
+add_subdirectory(orchestrator/native)
 add_subdirectory(fmus)
 add_subdirectory(tests/fmus)
 add_subdirectory(bench)

@@ -6,11 +6,18 @@ left, so whatever happens to the run, the file holds every row recorded until th
 
 from __future__ import annotations
 
+import ctypes
 from collections.abc import Sequence
+from functools import cache
 from pathlib import Path
 from types import TracebackType
 
 import numpy as np
+
+from orchestrator.errors import DanyError
+
+NATIVE = Path(__file__).resolve().parent.parent / "build" / "lib" / "libdany_csv.so"
+MAX_CHARS = 26  # per value: sign, 17 digits, point, exponent, separator
 
 
 class ResultBuffer:
@@ -67,12 +74,18 @@ class CsvWriter(ResultBuffer):
         path.parent.mkdir(parents=True, exist_ok=True)
         self._file = path.open("w", encoding="utf-8", newline="")
         self._file.write(",".join(_quote(n) for n in ["time", *self.names]) + "\n")
-        # %r gives the shortest text that reads back to the same double; %d for whole numbers.
-        self._format = ",".join("%d" if whole else "%r" for whole in self.whole) + "\n"
+        self._whole = np.array(self.whole, dtype=np.uint8)
+        self._text = ctypes.create_string_buffer(block_rows * len(self.whole) * MAX_CHARS)
 
     def _write(self, rows: np.ndarray) -> None:
-        fmt = self._format
-        self._file.write("".join([fmt % tuple(row) for row in rows.tolist()]))
+        # The shortest text that reads back to the same double (as Python's repr), whole-number
+        # columns as integers; formatted natively, a block at a time.
+        rows = np.ascontiguousarray(rows, dtype=np.float64)
+        n = _format_rows()(rows.ctypes.data, rows.shape[0], rows.shape[1], self._whole.ctypes.data, self._text,
+                           len(self._text))
+        if n == 0 and rows.size:
+            raise RuntimeError("result row formatting overflowed its buffer")
+        self._file.write(self._text.raw[:n].decode("ascii"))
         self._file.flush()
 
     def close(self) -> None:
@@ -82,6 +95,19 @@ class CsvWriter(ResultBuffer):
             self.flush()
         finally:
             self._file.close()
+
+
+@cache
+def _format_rows() -> ctypes._CFuncPtr:
+    """dany_csv_rows from build/lib/libdany_csv.so (orchestrator/native/csv_rows.cpp)."""
+    try:
+        lib = ctypes.CDLL(str(NATIVE))
+    except OSError:
+        raise DanyError(f"{NATIVE} is missing: run `make build`") from None
+    fn = lib.dany_csv_rows
+    fn.argtypes = [ctypes.c_void_p, ctypes.c_size_t, ctypes.c_size_t, ctypes.c_void_p, ctypes.c_char_p, ctypes.c_size_t]
+    fn.restype = ctypes.c_size_t
+    return fn
 
 
 def _quote(name: str) -> str:

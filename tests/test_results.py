@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from orchestrator.results import CsvWriter, ResultBuffer
@@ -11,17 +12,34 @@ from orchestrator.results import CsvWriter, ResultBuffer
 
 def test_cross_check_format(tmp_path: Path) -> None:
     path = tmp_path / "sub" / "r.csv"
-    with CsvWriter(path, ['a.x', 'b."q"', "c.n", "c.flag"], [False, False, True, True]) as writer:
+    with CsvWriter(path, ["a.x", 'b."q"', "c.n", "c.flag"], [False, False, True, True]) as writer:
         row = writer.next_row()
         row[:] = [0.0, 0.1 + 0.2, -1e-300, 42, 1]
         row = writer.next_row()
         row[:] = [0.5, 1 / 3, 2.5, -7, 0]
     assert path.read_text().splitlines() == [
         '"time","a.x","b.""q""","c.n","c.flag"',
-        "0.0,0.30000000000000004,-1e-300,42,1",  # shortest round-trip text: full precision
+        "0,0.30000000000000004,-1e-300,42,1",  # shortest round-trip text: full precision
         "0.5,0.3333333333333333,2.5,-7,0",
     ]
     assert float("0.30000000000000004") == 0.1 + 0.2
+
+
+def test_every_double_reads_back_exactly(tmp_path: Path) -> None:
+    rng = np.random.default_rng(7)
+    values = np.concatenate(
+        [
+            rng.standard_normal(500) * 10.0 ** rng.integers(-300, 300, 500),
+            [0.0, -0.0, 5e-324, 1.7976931348623157e308, 1e16, 123.0, -1 / 3],
+        ]
+    )
+    path = tmp_path / "r.csv"
+    with CsvWriter(path, ["x"], [False], block_rows=64) as writer:
+        for k, v in enumerate(values):
+            writer.next_row()[:] = [k, v]
+    lines = path.read_text().splitlines()[1:]
+    assert [float(line.split(",")[1]) for line in lines] == values.tolist()
+    assert all(len(line.split(",")[1]) <= len(repr(float(v))) for line, v in zip(lines, values, strict=True))
 
 
 def test_rows_are_written_block_by_block(tmp_path: Path) -> None:
@@ -42,7 +60,7 @@ def test_close_after_a_failure_keeps_every_row(tmp_path: Path) -> None:
         for k in range(5):
             writer.next_row()[:] = [k, k]
         raise RuntimeError("an FMU failed")
-    assert path.read_text().splitlines()[-1] == "4.0,4.0"
+    assert path.read_text().splitlines()[-1] == "4,4"
 
 
 def test_buffer_without_file() -> None:
