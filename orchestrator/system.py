@@ -4,6 +4,7 @@ connection type- and unit-checked, start values collected, the stepping order fi
 from __future__ import annotations
 
 import fnmatch
+import re
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -13,7 +14,7 @@ from fmpy.model_description import ModelDescription, ModelVariable
 from orchestrator.errors import DanyError
 from orchestrator.fmu import KINDS, kind_of, parse_value, read_model, settable, unit_of
 from orchestrator.inputs import CsvTable, load_csv_table
-from orchestrator.scenario import ConstantInput, FmuSpec, Scenario, TableInput, quote_key, suggestion
+from orchestrator.scenario import Connection, ConstantInput, FmuSpec, Scenario, TableInput, quote_key, suggestion
 
 Value = float | int | bool | str
 ErrorFactory = Callable[[str, str], DanyError]
@@ -94,7 +95,7 @@ class _Builder:
         for spec in sc.fmus.values():
             self.fmus[spec.name] = self._load_fmu(spec)
 
-        connections = [self._connection(c.source, c.target, c.key) for c in sc.connections]
+        connections = [self._connection(src, dst, c.key) for c in sc.connections for src, dst in self._expand(c)]
         constants: list[tuple[Port, Value]] = []
         tables: list[TableSource] = []
         for item in sc.inputs:
@@ -233,6 +234,28 @@ class _Builder:
         return port
 
     # --- connections and inputs ---------------------------------------------------------------
+
+    def _expand(self, c: Connection) -> list[tuple[str, str]]:
+        """One connection, or a pattern with one '*' on each side ("gait.cmd.*" -> "servo.cmd.*"):
+        every output matching `from`, connected to `to` with the '*' part substituted."""
+        stars = c.source.count("*"), c.target.count("*")
+        if stars == (0, 0):
+            return [(c.source, c.target)]
+        if stars != (1, 1):
+            raise self.error(c.key, "a connection pattern needs exactly one '*' in 'from' and one in 'to'")
+        fmu = c.source.partition(".")[0]
+        plan = self.fmus.get(fmu)
+        if plan is None:
+            raise self.error(f"{c.key}.from", f"unknown FMU '{fmu}' in '{c.source}'{suggestion(fmu, self.fmus)}")
+        pattern = re.compile(re.escape(c.source).replace(r"\*", "(.+)"))
+        pairs = [
+            (ref, c.target.replace("*", m.group(1)))
+            for name, v in plan.variables.items()
+            if v.causality == "output" and (m := pattern.fullmatch(ref := f"{fmu}.{name}"))
+        ]
+        if not pairs:
+            raise self.error(f"{c.key}.from", f"the pattern '{c.source}' matches no output of FMU '{fmu}'")
+        return pairs
 
     def _connection(self, source: str, target: str, key: str) -> tuple[Port, Port]:
         src = self._resolve(source, f"{key}.from")

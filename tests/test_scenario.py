@@ -57,6 +57,15 @@ CASES = {
     "step does not divide": (
         "[simulation]\nstop = 1.0\nstep = 0.3\n",
         "x.toml: simulation.step: stop - start = 1 s is not a whole number of steps of 0.3 s"),
+    "pattern matching nothing": (
+        GAINS + "[[connections]]\nfrom = 'g.q*'\nto = 'i.*'\n",
+        "x.toml: connections[0].from: the pattern 'g.q*' matches no output of FMU 'g'"),
+    "pattern with one star": (
+        GAINS + "[[connections]]\nfrom = 'g.*'\nto = 'i.u'\n",
+        "x.toml: connections[0]: a connection pattern needs exactly one '*' in 'from' and one in 'to'"),
+    "pattern onto a missing input": (
+        GAINS + "[[connections]]\nfrom = 'g.*'\nto = 'i.*'\n",
+        "x.toml: connections[0].to: unknown variable 'i.y' (did you mean 'i.x'?)"),
     "unknown algorithm": (
         "[simulation]\nstop = 1.0\nstep = 0.1\nalgorithm = 'jacoby'\n",
         "x.toml: simulation.algorithm: unknown algorithm 'jacoby' (did you mean 'jacobi'?) "
