@@ -330,10 +330,13 @@ class _Builder:
         ports: dict[str, Port] = {}
         for i, pattern in enumerate(patterns):
             key = f"record.signals[{i}]"
+            # A pattern records signals (inputs, outputs, locals); a parameter only by its exact name.
+            wild = any(ch in pattern for ch in "*?[")
             matched = [Port(p.name, v) for p in self.fmus.values() for v in p.variables.values()
-                       if recordable(v) and fnmatch.fnmatchcase(f"{p.name}.{v.name}", pattern)]
+                       if recordable(v) and (not wild or v.causality in ("input", "output", "local"))
+                       and fnmatch.fnmatchcase(f"{p.name}.{v.name}", pattern)]
             if not matched:
-                if not any(ch in pattern for ch in "*?["):
+                if not wild:
                     port = self._resolve(pattern, key)
                     raise self.error(key, f"'{pattern}' is a {port.var.type}; only Real, Integer and Boolean "
                                           f"variables can be recorded")
