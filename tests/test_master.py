@@ -125,7 +125,7 @@ def feedthrough_pair(tmp_path: Path, algorithm: str) -> Path:
         from = "b.y"
         to = "a.u"
         [record]
-        signals = ["a.*", "b.*"]
+        signals = ["a.*", "b.*", "a.k"]
         """)
 
 
@@ -136,7 +136,8 @@ def test_direct_feedthrough_pair_gauss_seidel(tmp_path: Path, capsys: pytest.Cap
     assert r["b.y"] == [2.0, 4.0, 6.0, 8.0, 10.0]
     assert r["a.u"] == [0.0, 2.0, 4.0, 6.0, 8.0]  # inputs as last set
     assert r["b.u"] == [1.0, 2.0, 3.0, 4.0, 5.0]
-    assert r.names[1:] == ["a.u", "a.y", "a.k", "a.b", "b.u", "b.y", "b.k", "b.b"]  # parameters too
+    # Patterns record signals; a parameter is recorded when named exactly.
+    assert r.names[1:] == ["a.u", "a.y", "b.u", "b.y", "a.k"]
     assert r["a.k"] == [0.5] * 5
 
 
