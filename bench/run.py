@@ -13,6 +13,7 @@ ROOT = Path(__file__).resolve().parent.parent
 BENCHES: list[list[str]] = [
     [str(ROOT / "build" / "bench" / "bench_kinematics")],
     [sys.executable, str(ROOT / "bench" / "bench_orchestrator.py")],
+    [sys.executable, str(ROOT / "bench" / "bench_walk.py")],
 ]
 
 

@@ -211,9 +211,7 @@ class Master:
         wall = time.perf_counter()
         k, ended_by, end_time, loop_time = 0, None, self.start, 0.0
         try:
-            self._instantiate()
-            self._bind()
-            self._initialize()
+            self.setup()
             loop_time = time.perf_counter()
             k, ended_by, end_time = self._loop()
             loop_time = time.perf_counter() - loop_time
@@ -229,6 +227,17 @@ class Master:
                 self.results.close()
         rows = self.results.rows if self.results is not None else 0
         return RunResult(k, end_time, ended_by, time.perf_counter() - wall, loop_time, rows)
+
+    def setup(self) -> None:
+        """Instantiate and initialise every FMU, lay out the arrays and routes, record t0.
+        run() calls it; benchmarks call it alone to drive the FMUs without the master."""
+        self._instantiate()
+        self._bind()
+        self._initialize()
+
+    def free(self) -> None:
+        for fmu in self.fmus.values():
+            fmu.slave.free()
 
     def _initialize(self) -> None:
         """Initialization mode: every FMU's initial outputs, then one pass in stepping order that
