@@ -109,6 +109,7 @@ def _animate(args: argparse.Namespace) -> int:
 def _run(args: argparse.Namespace) -> int:
     from orchestrator.master import Master
     from orchestrator.progress import ProgressBar
+    from orchestrator.report import Reports
     from orchestrator.results import CsvWriter
     from orchestrator.scenario import load_scenario
     from orchestrator.system import build_system
@@ -131,6 +132,8 @@ def _run(args: argparse.Namespace) -> int:
         writer = CsvWriter(path, [p.name for p in system.recorded], [p.kind != "Real" for p in system.recorded])
     except OSError as e:
         raise DanyError(f"cannot write {path}: {e.strerror or e}") from None
+    reports = Reports(system.reports, writer.names)
+    writer.observers.append(reports.update)
     master = Master(system, writer, on_log=on_log, progress=bar)
     try:
         result = master.run()
@@ -157,5 +160,7 @@ def _run(args: argparse.Namespace) -> int:
     warnings = len(system.warnings) + master.log_warnings
     if warnings:
         print(f"  {warnings} warning{'s' * (warnings != 1)} (see stderr)")
+    for line in reports.lines():
+        print(f"  {line}")
     print(f"  wrote {path} ({result.rows} rows, {len(system.recorded)} signals)")
     return 0

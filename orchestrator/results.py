@@ -7,7 +7,7 @@ left, so whatever happens to the run, the file holds every row recorded until th
 from __future__ import annotations
 
 import ctypes
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from functools import cache
 from pathlib import Path
 from types import TracebackType
@@ -26,6 +26,7 @@ class ResultBuffer:
 
     def __init__(self, names: Sequence[str], whole: Sequence[bool], block_rows: int = 1024) -> None:
         self.names = list(names)
+        self.observers: list[Callable[[np.ndarray], None]] = []  # each gets every flushed block
         self.whole = [False, *whole]  # per column (time first): print as a whole number
         self.rows = 0  # rows recorded so far
         self._block = np.zeros((block_rows, len(self.names) + 1))
@@ -48,6 +49,8 @@ class ResultBuffer:
 
     def flush(self) -> None:
         if self._n:
+            for observe in self.observers:
+                observe(self._block[: self._n])
             self._write(self._block[: self._n])
             self._flushed_time = float(self._block[self._n - 1, 0])
         self._n = 0

@@ -1,17 +1,20 @@
 """Robot description files (robots/*.toml): strict loading and validation, flattened to the
-shared SI parameter names that the FMUs declare (components/kinematics/include/dany/robot_params.hpp).
+shared SI parameter names that the FMUs declare (components/kinematics/include/dany/robot_params.hpp
+for robot.*, components/servo/include/dany/servo_params.hpp for servo.*).
 
 Every field is checked for its type, its unit and its range; missing and unknown keys are
 errors. Each error is one line that names the file and the key.
 
 Run as `python -m orchestrator.robot --emit-cpp ROBOT.toml -o FILE.cpp` to generate the C++
-default robot embedded in the FMUs, so their start values always equal the robot file's.
+default robot embedded in the FMUs (`--emit-servo-cpp` for the default servos), so their start
+values always equal the robot file's.
 """
 
 from __future__ import annotations
 
 import argparse
 import difflib
+import json
 import math
 import sys
 import tomllib
@@ -30,6 +33,11 @@ AXES = ("x", "y", "z")
 MAX_LENGTH = 1.0  # m: anything longer is not a small biped
 MAX_MASS = 50.0  # kg
 
+SERVO_FIELDS = ("neutral", "us_per_rad", "direction", "pulse_min", "pulse_max")
+MAX_PULSE = 3000  # µs: hobby servos take about 500..2500 µs
+MAX_US_PER_RAD = 5000.0  # µs/rad (a standard servo: about 570)
+MAX_DEADBAND = 100  # µs
+
 
 @dataclass(frozen=True)
 class Robot:
@@ -40,9 +48,17 @@ class Robot:
     name: str
     description: str
     parameters: dict[str, float] = field(repr=False)
+    # The servo.* parameters (pulse widths, deadband and direction are whole numbers, as ints),
+    # in the order of for_each_servo_param, and the servo named by the robot file.
+    servo_parameters: dict[str, float] = field(default_factory=dict, repr=False)
+    servo_model: str = ""
 
     def total_mass(self) -> float:
         return sum(v for k, v in self.parameters.items() if k.endswith(".mass"))
+
+    def fmu_parameters(self) -> dict[str, float]:
+        """Every FMU parameter the robot file gives: robot.* and servo.*."""
+        return {**self.parameters, **self.servo_parameters}
 
 
 class _Reader:
@@ -84,6 +100,21 @@ class _Reader:
             raise self.fail(key, f"expected a string, got {type(value).__name__}")
         return value
 
+    def integer(self, value: Any, key: str, lo: int, hi: int, what: str = "a whole number") -> int:
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise self.fail(key, f"expected {what}, got {type(value).__name__} {value!r}")
+        if not lo <= value <= hi:
+            raise self.fail(key, f"{value} is out of range [{lo}, {hi}]")
+        return value
+
+    def number(self, value: Any, key: str, lo: float, hi: float, what: str) -> float:
+        """A plain number in a unit that has no SI form (µs/rad), range (lo, hi]."""
+        if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
+            raise self.fail(key, f"expected {what}, got {type(value).__name__} {value!r}")
+        if not lo < value <= hi:
+            raise self.fail(key, f"{value:g} is out of range ({lo:g}, {hi:g}]")
+        return float(value)
+
     def array(self, value: Any, key: str, length: int) -> list:
         if not isinstance(value, list) or len(value) != length:
             got = f"{len(value)} items" if isinstance(value, list) else type(value).__name__
@@ -110,7 +141,7 @@ def load_robot(path: str | Path) -> Robot:
 
 
 def _parse(r: _Reader, doc: dict) -> Robot:
-    r.table(doc, "", ("name", "geometry", "legs", "waist", "foot"), ("description",))
+    r.table(doc, "", ("name", "geometry", "legs", "waist", "foot", "servos"), ("description",))
     name = r.string(doc["name"], "name")
     description = r.string(doc.get("description", ""), "description")
     params: dict[str, float] = {}
@@ -142,7 +173,9 @@ def _parse(r: _Reader, doc: dict) -> Robot:
     if params["robot.foot.toe"] + params["robot.foot.heel"] <= 0:
         raise r.fail("foot", "toe + heel must be > 0 (the sole needs a length)")
 
-    robot = Robot(path=r.path, name=name, description=description, parameters=params)
+    servo_model, servos = _parse_servos(r, doc["servos"], params)
+    robot = Robot(path=r.path, name=name, description=description, parameters=params,
+                  servo_parameters=servos, servo_model=servo_model)
     if robot.total_mass() <= 0:
         raise r.fail("waist.mass", "the robot's total mass must be > 0")
     return robot
@@ -183,6 +216,55 @@ def _parse_link(r: _Reader, table: Any, key: str, prefix: str, params: dict[str,
         params[f"{prefix}com.{axis}"] = r.quantity(com[i], f"{key}.com[{i}]", "length", -MAX_LENGTH, MAX_LENGTH)
 
 
+def _parse_servos(r: _Reader, table: Any, limits: dict[str, float]) -> tuple[str, dict[str, float]]:
+    """[servos]: the datasheet response and each joint's calibration, flattened to servo.* in the
+    order of for_each_servo_param (components/servo/include/dany/servo_params.hpp)."""
+    table = r.table(table, "servos", ("model", "time_per_60deg", "time_constant", "deadband", *LEGS))
+    model = r.string(table["model"], "servos.model")
+    if not model.strip():
+        raise r.fail("servos.model", "name the servo (its datasheet's model name)")
+    time_per_60deg = r.quantity(table["time_per_60deg"], "servos.time_per_60deg", "time", 0, 10, lo_open=True)
+    out: dict[str, float] = {
+        "servo.max_speed": (math.pi / 3) / time_per_60deg,
+        "servo.tau": r.quantity(table["time_constant"], "servos.time_constant", "time", 0, 1),
+        "servo.deadband": r.integer(table["deadband"], "servos.deadband", 0, MAX_DEADBAND, "a whole number of µs"),
+    }
+    for leg in LEGS:
+        joints = r.table(table[leg], f"servos.{leg}", JOINTS)
+        for joint in JOINTS:
+            key = f"servos.{leg}.{joint}"
+            c = r.table(joints[joint], key, SERVO_FIELDS)
+            us = "a whole number of µs"
+            neutral = r.integer(c["neutral"], f"{key}.neutral", 1, MAX_PULSE, us)
+            us_per_rad = r.number(c["us_per_rad"], f"{key}.us_per_rad", 0, MAX_US_PER_RAD, "a number of µs/rad")
+            direction = c["direction"]
+            if isinstance(direction, bool) or direction not in (1, -1) or not isinstance(direction, int):
+                raise r.fail(f"{key}.direction", f"expected +1 or -1 (the right leg mirrored), got {direction!r}")
+            pulse_min = r.integer(c["pulse_min"], f"{key}.pulse_min", 1, MAX_PULSE, us)
+            pulse_max = r.integer(c["pulse_max"], f"{key}.pulse_max", 1, MAX_PULSE, us)
+            if pulse_min >= pulse_max:
+                raise r.fail(f"{key}.pulse_min", f"{pulse_min} µs must be below pulse_max {pulse_max} µs")
+            if not pulse_min < neutral < pulse_max:
+                raise r.fail(f"{key}.neutral", f"{neutral} µs must lie strictly between pulse_min {pulse_min} µs "
+                                               f"and pulse_max {pulse_max} µs")
+            for i, end in enumerate(("min", "max")):
+                angle = limits[f"robot.{leg}.{joint}.{end}"]
+                pulse = neutral + direction * us_per_rad * angle
+                field_name, bound = ("pulse_min", pulse_min) if pulse < pulse_min else ("pulse_max", pulse_max)
+                if not pulse_min <= pulse <= pulse_max:
+                    raise r.fail(f"{key}.{field_name}", f"the joint limit legs.{leg}.limits.{joint}[{i}] = "
+                                 f"{math.degrees(angle):g} deg maps to a {pulse:.6g} µs pulse, beyond {field_name} "
+                                 f"{bound} µs")
+            offsets = sorted(direction * us_per_rad * limits[f"robot.{leg}.{joint}.{end}"] for end in ("min", "max"))
+            if math.ceil(offsets[0]) > math.floor(offsets[1]):
+                raise r.fail(f"{key}.us_per_rad", f"the joint range legs.{leg}.limits.{joint} maps to less than "
+                                                  "one whole µs of pulse")
+            p = f"servo.{leg}.{joint}."
+            out.update({p + "neutral": neutral, p + "us_per_rad": us_per_rad, p + "direction": direction,
+                        p + "pulse_min": pulse_min, p + "pulse_max": pulse_max})
+    return model, out
+
+
 def emit_cpp(robot: Robot, source: str) -> str:
     """C++ source of dany::kinematics::default_robot() (declared in dany/default_robot.hpp)."""
     rows = "\n".join(f'      {{"{name}", {value!r}}},' for name, value in robot.parameters.items())
@@ -218,21 +300,65 @@ const char* default_robot_source() {{ return "{source}"; }}
 """
 
 
+def emit_servo_cpp(robot: Robot, source: str) -> str:
+    """C++ source of dany::servo::default_servos() (declared in dany/default_servos.hpp)."""
+    rows = "\n".join(f'      {{"{name}", {value!r}}},' for name, value in robot.servo_parameters.items())
+    model = json.dumps(robot.servo_model)
+    return f"""// Generated from {source} by orchestrator/robot.py. Do not edit.
+#include "dany/default_robot.hpp"
+#include "dany/default_servos.hpp"
+#include "dany/servo_params.hpp"
+
+#include <map>
+#include <stdexcept>
+#include <string>
+#include <type_traits>
+
+namespace dany::servo {{
+
+ServoConfig default_servos() {{
+  static const std::map<std::string, double> values = {{
+{rows}
+  }};
+  ServoConfig config;
+  set_limits(config, kinematics::default_robot());
+  std::size_t visited = 0;
+  for_each_servo_param(config, [&](const std::string& name, auto& value, const char*, const std::string&) {{
+    const auto it = values.find(name);
+    if (it == values.end()) throw std::logic_error("{source} has no value for " + name);
+    value = static_cast<std::decay_t<decltype(value)>>(it->second);
+    ++visited;
+  }});
+  if (visited != values.size()) throw std::logic_error("{source} has servo parameters the C++ model does not know");
+  return config;
+}}
+
+const char* default_servo_model() {{ return {model}; }}
+
+const char* default_servos_source() {{ return "{source}"; }}
+
+}}  // namespace dany::servo
+"""
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m orchestrator.robot", description="Validate a robot file.")
     parser.add_argument("robot", type=Path)
-    parser.add_argument("--emit-cpp", action="store_true", help="write the C++ default robot")
-    parser.add_argument("-o", "--output", type=Path, help="output file for --emit-cpp (default: stdout)")
+    emit = parser.add_mutually_exclusive_group()
+    emit.add_argument("--emit-cpp", action="store_true", help="write the C++ default robot")
+    emit.add_argument("--emit-servo-cpp", action="store_true", help="write the C++ default servos")
+    parser.add_argument("-o", "--output", type=Path, help="output file for --emit-*-cpp (default: stdout)")
     args = parser.parse_args(argv)
     try:
         robot = load_robot(args.robot)
     except DanyError as err:
         print(f"error: {err}", file=sys.stderr)
         return err.exit_code
-    if not args.emit_cpp:
-        print(f"{args.robot}: ok: {robot.name}, {len(robot.parameters)} parameters, {robot.total_mass():.3f} kg")
+    if not (args.emit_cpp or args.emit_servo_cpp):
+        print(f"{args.robot}: ok: {robot.name}, {len(robot.parameters)} parameters, {robot.total_mass():.3f} kg, "
+              f"servos {robot.servo_model} ({len(robot.servo_parameters)} parameters)")
         return 0
-    text = emit_cpp(robot, args.robot.as_posix())
+    text = (emit_cpp if args.emit_cpp else emit_servo_cpp)(robot, args.robot.as_posix())
     if args.output is None:
         sys.stdout.write(text)
     elif not args.output.exists() or args.output.read_text() != text:

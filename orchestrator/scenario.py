@@ -12,6 +12,7 @@ from pathlib import Path
 from typing import Any
 
 from orchestrator.errors import DanyError
+from orchestrator.report import METRICS, TWO_SIGNALS, ReportSpec
 
 ALGORITHMS = ("gauss-seidel", "jacobi")
 FMU_NAME = re.compile(r"[A-Za-z_][A-Za-z0-9_-]*")
@@ -72,6 +73,7 @@ class Scenario:
     connections: list[Connection] = field(default_factory=list)
     inputs: list[ConstantInput | TableInput] = field(default_factory=list)
     record: tuple[str, ...] | None = None  # glob patterns; None: every output
+    reports: list[ReportSpec] = field(default_factory=list)
 
     def error(self, key: str, message: str) -> DanyError:
         return DanyError(f"{self.path}: {key}: {message}")
@@ -167,7 +169,7 @@ def load_scenario(path: str | Path) -> Scenario:
 
     base = path.parent
     root = _Table(data, "", path)
-    root.known = ["simulation", "fmus", "connections", "inputs", "record"]
+    root.known = ["simulation", "fmus", "connections", "inputs", "record", "report"]
     root.done()
     simulation = _simulation(_Table(root.get("simulation", dict), "simulation", path))
     fmus_table = root.get("fmus", dict)
@@ -177,10 +179,11 @@ def load_scenario(path: str | Path) -> Scenario:
     connections = [_connection(i, c, path) for i, c in enumerate(_array(root, "connections", path))]
     inputs = [_input(i, c, base, path) for i, c in enumerate(_array(root, "inputs", path))]
     record = _record(root.get("record", dict, None), path)
+    reports = [_report(i, r, path) for i, r in enumerate(_array(root, "report", path))]
 
     if simulation.order is not None:
         _check_order(simulation, fmus, path)
-    return Scenario(path, simulation, fmus, connections, inputs, record)
+    return Scenario(path, simulation, fmus, connections, inputs, record, reports)
 
 
 def _array(root: _Table, name: str, path: Path) -> list[Any]:
@@ -298,3 +301,20 @@ def _record(data: Any, path: Path) -> tuple[str, ...] | None:
         if not isinstance(pattern, str):
             raise t.error(f"record.signals[{i}]", f"expected a string pattern, got {_describe(pattern)}")
     return tuple(signals)
+
+
+def _report(i: int, data: Any, path: Path) -> ReportSpec:
+    t = _Table(data, f"report[{i}]", path)
+    label = t.get("label", str)
+    metric = t.get("metric", str)
+    signals = t.get("signals", list)
+    after = t.get("after", float, float("-inf"))
+    t.done()
+    if metric not in METRICS:
+        raise t.error(f"{t.key}.metric", f"unknown metric '{metric}'{suggestion(metric, METRICS)} "
+                                         f"(expected one of: {', '.join(METRICS)})")
+    wanted = 2 if metric in TWO_SIGNALS else 1
+    if len(signals) != wanted or not all(isinstance(s, str) for s in signals):
+        raise t.error(f"{t.key}.signals", f"{metric} takes {wanted} signal name{'s' * (wanted > 1)} "
+                                          f"(strings 'FMU.VARIABLE', '*' allowed)")
+    return ReportSpec(label, metric, tuple(signals), after, t.key)

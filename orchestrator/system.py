@@ -14,6 +14,8 @@ from fmpy.model_description import ModelDescription, ModelVariable
 from orchestrator.errors import DanyError
 from orchestrator.fmu import KINDS, kind_of, parse_value, read_model, settable, unit_of
 from orchestrator.inputs import CsvTable, load_csv_table
+from orchestrator.report import ResolvedReport
+from orchestrator.report import resolve as resolve_reports
 from orchestrator.scenario import Connection, ConstantInput, FmuSpec, Scenario, TableInput, quote_key, suggestion
 
 Value = float | int | bool | str
@@ -65,6 +67,7 @@ class System:
     tables: list[TableSource]
     recorded: list[Port]
     warnings: list[str]
+    reports: list[ResolvedReport] = field(default_factory=list)
 
 
 def parse_assignment(text: str) -> tuple[str, str]:
@@ -110,8 +113,9 @@ class _Builder:
 
         self._warn_unconnected()
         recorded = self._record(sc.record)
+        reports = self._reports(recorded)
         order = list(sc.simulation.order) if sc.simulation.order else self._dependency_order(connections)
-        return System(sc, self.fmus, order, connections, constants, tables, recorded, self.warnings)
+        return System(sc, self.fmus, order, connections, constants, tables, recorded, self.warnings, reports)
 
     # --- FMUs and their start values ----------------------------------------------------------
 
@@ -346,6 +350,19 @@ class _Builder:
             for port in matched:
                 ports.setdefault(port.name, port)
         return list(ports.values())
+
+    def _reports(self, recorded: list[Port]) -> list[ResolvedReport]:
+        """Resolve the scenario's reports; their signals are recorded too (appended)."""
+        ports = {f"{p.name}.{v.name}": Port(p.name, v) for p in self.fmus.values() for v in p.variables.values()
+                 if kind_of(v) in KINDS and v.causality in ("input", "output", "local")}
+        reports = resolve_reports(self.scenario.reports, list(ports), self.error)
+        have = {p.name for p in recorded}
+        for r in reports:
+            for name in (*r.a, *r.b):
+                if name not in have:
+                    recorded.append(ports[name])
+                    have.add(name)
+        return reports
 
     def _dependency_order(self, connections: list[tuple[Port, Port]]) -> list[str]:
         """Topological order of the connection graph; ties and cycles broken by listing order."""

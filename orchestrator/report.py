@@ -1,0 +1,132 @@
+"""Scenario reports: figures of merit computed from the recorded rows as they are written, and
+printed in the run's summary ("the ZMP stays inside the support polygon 99.7 % of the time",
+"the servo feet follow their targets within 1.2 mm").
+
+    [[report]]
+    label = "servo foot tracking, left [m]"
+    metric = "max_distance"
+    signals = ["kinematics.left.foot.*", "gait.target.left.*"]   # one '*' each: paired components
+    after = 0.5                                                    # optional: ignore earlier rows
+
+Metrics: max, min, max_abs, mean, fraction_true (one signal or pattern: the share of rows
+where it is non-zero, over every match) and max_abs_difference, max_distance (two signals or
+two patterns with one '*' each, paired by what the '*' matches: the largest component-wise
+difference, or the largest Euclidean distance between the two vectors)."""
+
+from __future__ import annotations
+
+import re
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from orchestrator.errors import DanyError
+
+ONE_SIGNAL = ("max", "min", "max_abs", "mean", "fraction_true")
+TWO_SIGNALS = ("max_abs_difference", "max_distance")
+METRICS = ONE_SIGNAL + TWO_SIGNALS
+
+
+@dataclass(frozen=True)
+class ReportSpec:
+    label: str
+    metric: str
+    signals: tuple[str, ...]
+    after: float
+    key: str  # "report[i]"
+
+
+@dataclass
+class ResolvedReport:
+    spec: ReportSpec
+    a: list[str]  # variable names (fmu.var); for two-signal metrics paired with b
+    b: list[str]
+
+
+ErrorFactory = Callable[[str, str], DanyError]
+
+
+def resolve(specs: Sequence[ReportSpec], names: Sequence[str], error: ErrorFactory) -> list[ResolvedReport]:
+    """Match each report's signals against the variables that can be recorded."""
+    resolved = []
+    for spec in specs:
+        if spec.metric in ONE_SIGNAL:
+            a = _matches(spec.signals[0], names, spec.key, error)
+            resolved.append(ResolvedReport(spec, [n for n, _ in a], []))
+            continue
+        left, right = spec.signals
+        if left.count("*") != right.count("*") or left.count("*") > 1:
+            raise error(f"{spec.key}.signals", "give two signals, or two patterns with one '*' each")
+        a = _matches(left, names, spec.key, error)
+        if "*" not in left:
+            b = _matches(right, names, spec.key, error)
+            resolved.append(ResolvedReport(spec, [a[0][0]], [b[0][0]]))
+            continue
+        pairs = [(n, right.replace("*", part)) for n, part in a]
+        missing = [b for _, b in pairs if b not in names]
+        if missing:
+            raise error(f"{spec.key}.signals", f"'{missing[0]}' (paired with '{left}') is not a signal")
+        resolved.append(ResolvedReport(spec, [a for a, _ in pairs], [b for _, b in pairs]))
+    return resolved
+
+
+def _matches(pattern: str, names: Sequence[str], key: str, error: ErrorFactory) -> list[tuple[str, str]]:
+    regex = re.compile(re.escape(pattern).replace(r"\*", "(.+)"))
+    found = [(n, m.group(1) if m.groups() else "") for n in names if (m := regex.fullmatch(n))]
+    if not found:
+        raise error(f"{key}.signals", f"'{pattern}' matches no signal (an input, output or local variable)")
+    return found
+
+
+class Reports:
+    """Accumulates every report over the row blocks it is given (time in column 0)."""
+
+    def __init__(self, reports: list[ResolvedReport], columns: Sequence[str]) -> None:
+        index = {name: i + 1 for i, name in enumerate(columns)}
+        self.reports = reports
+        self._a = [np.array([index[n] for n in r.a]) for r in reports]
+        self._b = [np.array([index[n] for n in r.b], dtype=int) for r in reports]
+        self._value = [np.nan] * len(reports)
+        self._count = [0] * len(reports)
+        self._sum = [0.0] * len(reports)
+
+    def update(self, rows: np.ndarray) -> None:
+        for i, r in enumerate(self.reports):
+            block = rows[rows[:, 0] >= r.spec.after - 1e-12]
+            if not len(block):
+                continue
+            a = block[:, self._a[i]]
+            metric = r.spec.metric
+            if metric in ("mean", "fraction_true"):
+                values = (a != 0) if metric == "fraction_true" else a
+                self._sum[i] += float(values.sum())
+                self._count[i] += values.size
+                continue
+            if metric == "max_distance":
+                value = float(np.sqrt(((a - block[:, self._b[i]]) ** 2).sum(axis=1)).max())
+            elif metric == "max_abs_difference":
+                value = float(np.abs(a - block[:, self._b[i]]).max())
+            elif metric == "max_abs":
+                value = float(np.abs(a).max())
+            else:
+                value = float(a.max() if metric == "max" else a.min())
+            old = self._value[i]
+            better = min if metric == "min" else max
+            self._value[i] = value if np.isnan(old) else better(old, value)
+
+    def values(self) -> list[float]:
+        out = []
+        for i, r in enumerate(self.reports):
+            if r.spec.metric in ("mean", "fraction_true"):
+                out.append(self._sum[i] / self._count[i] if self._count[i] else float("nan"))
+            else:
+                out.append(self._value[i])
+        return out
+
+    def lines(self) -> list[str]:
+        text = []
+        for r, value in zip(self.reports, self.values(), strict=True):
+            shown = f"{value:.2%}" if r.spec.metric == "fraction_true" else f"{value:.6g}"
+            text.append(f"{r.spec.label}: {shown} ({r.spec.metric})")
+        return text
