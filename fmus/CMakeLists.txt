@@ -77,3 +77,4 @@ endfunction()
 
 add_subdirectory(shared)
 add_subdirectory(kinematics)
+add_subdirectory(servo)

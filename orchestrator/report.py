@@ -10,8 +10,8 @@ printed in the run's summary ("the ZMP stays inside the support polygon 99.7 % o
 
 Metrics: max, min, max_abs, mean, fraction_true (one signal or pattern: the share of rows
 where it is non-zero, over every match) and max_abs_difference, max_distance (two signals or
-two patterns with one '*' each, paired by what the '*' matches: the largest component-wise
-difference, or the largest Euclidean distance between the two vectors)."""
+two patterns with one '*' each, paired by what the '*' matches on both sides, a join: the largest
+component-wise difference, or the largest Euclidean distance between the two vectors)."""
 
 from __future__ import annotations
 
@@ -63,10 +63,11 @@ def resolve(specs: Sequence[ReportSpec], names: Sequence[str], error: ErrorFacto
             b = _matches(right, names, spec.key, error)
             resolved.append(ResolvedReport(spec, [a[0][0]], [b[0][0]]))
             continue
-        pairs = [(n, right.replace("*", part)) for n, part in a]
-        missing = [b for _, b in pairs if b not in names]
-        if missing:
-            raise error(f"{spec.key}.signals", f"'{missing[0]}' (paired with '{left}') is not a signal")
+        # Paired by what the '*' matches on both sides (a join): foot.x with target.x, and so on.
+        known = set(names)
+        pairs = [(n, b) for n, part in a if (b := right.replace("*", part)) in known]
+        if not pairs:
+            raise error(f"{spec.key}.signals", f"no signal matching '{left}' has a counterpart matching '{right}'")
         resolved.append(ResolvedReport(spec, [a for a, _ in pairs], [b for _, b in pairs]))
     return resolved
 

@@ -232,37 +232,42 @@ def _parse_servos(r: _Reader, table: Any, limits: dict[str, float]) -> tuple[str
     for leg in LEGS:
         joints = r.table(table[leg], f"servos.{leg}", JOINTS)
         for joint in JOINTS:
-            key = f"servos.{leg}.{joint}"
-            c = r.table(joints[joint], key, SERVO_FIELDS)
-            us = "a whole number of µs"
-            neutral = r.integer(c["neutral"], f"{key}.neutral", 1, MAX_PULSE, us)
-            us_per_rad = r.number(c["us_per_rad"], f"{key}.us_per_rad", 0, MAX_US_PER_RAD, "a number of µs/rad")
-            direction = c["direction"]
-            if isinstance(direction, bool) or direction not in (1, -1) or not isinstance(direction, int):
-                raise r.fail(f"{key}.direction", f"expected +1 or -1 (the right leg mirrored), got {direction!r}")
-            pulse_min = r.integer(c["pulse_min"], f"{key}.pulse_min", 1, MAX_PULSE, us)
-            pulse_max = r.integer(c["pulse_max"], f"{key}.pulse_max", 1, MAX_PULSE, us)
-            if pulse_min >= pulse_max:
-                raise r.fail(f"{key}.pulse_min", f"{pulse_min} µs must be below pulse_max {pulse_max} µs")
-            if not pulse_min < neutral < pulse_max:
-                raise r.fail(f"{key}.neutral", f"{neutral} µs must lie strictly between pulse_min {pulse_min} µs "
-                                               f"and pulse_max {pulse_max} µs")
-            for i, end in enumerate(("min", "max")):
-                angle = limits[f"robot.{leg}.{joint}.{end}"]
-                pulse = neutral + direction * us_per_rad * angle
-                field_name, bound = ("pulse_min", pulse_min) if pulse < pulse_min else ("pulse_max", pulse_max)
-                if not pulse_min <= pulse <= pulse_max:
-                    raise r.fail(f"{key}.{field_name}", f"the joint limit legs.{leg}.limits.{joint}[{i}] = "
-                                 f"{math.degrees(angle):g} deg maps to a {pulse:.6g} µs pulse, beyond {field_name} "
-                                 f"{bound} µs")
-            offsets = sorted(direction * us_per_rad * limits[f"robot.{leg}.{joint}.{end}"] for end in ("min", "max"))
-            if math.ceil(offsets[0]) > math.floor(offsets[1]):
-                raise r.fail(f"{key}.us_per_rad", f"the joint range legs.{leg}.limits.{joint} maps to less than "
-                                                  "one whole µs of pulse")
-            p = f"servo.{leg}.{joint}."
-            out.update({p + "neutral": neutral, p + "us_per_rad": us_per_rad, p + "direction": direction,
-                        p + "pulse_min": pulse_min, p + "pulse_max": pulse_max})
+            calibration = _parse_servo_joint(r, joints[joint], leg, joint, limits)
+            out.update({f"servo.{leg}.{joint}.{name}": value for name, value in calibration.items()})
     return model, out
+
+
+def _parse_servo_joint(r: _Reader, table: Any, leg: str, joint: str, limits: dict[str, float]) -> dict[str, float]:
+    """One joint's calibration (SERVO_FIELDS), checked against the joint's limits."""
+    key = f"servos.{leg}.{joint}"
+    c = r.table(table, key, SERVO_FIELDS)
+    us = "a whole number of µs"
+    neutral = r.integer(c["neutral"], f"{key}.neutral", 1, MAX_PULSE, us)
+    us_per_rad = r.number(c["us_per_rad"], f"{key}.us_per_rad", 0, MAX_US_PER_RAD, "a number of µs/rad")
+    direction = c["direction"]
+    if type(direction) is not int or direction not in (1, -1):
+        raise r.fail(f"{key}.direction", f"expected +1 or -1 (the right leg mirrored), got {direction!r}")
+    pulse_min = r.integer(c["pulse_min"], f"{key}.pulse_min", 1, MAX_PULSE, us)
+    pulse_max = r.integer(c["pulse_max"], f"{key}.pulse_max", 1, MAX_PULSE, us)
+    if pulse_min >= pulse_max:
+        raise r.fail(f"{key}.pulse_min", f"{pulse_min} µs must be below pulse_max {pulse_max} µs")
+    if not pulse_min < neutral < pulse_max:
+        raise r.fail(f"{key}.neutral", f"{neutral} µs must lie strictly between pulse_min {pulse_min} µs "
+                                       f"and pulse_max {pulse_max} µs")
+    offsets = []
+    for i, end in enumerate(("min", "max")):
+        angle = limits[f"robot.{leg}.{joint}.{end}"]
+        offsets.append(direction * us_per_rad * angle)
+        pulse = neutral + offsets[-1]
+        if not pulse_min <= pulse <= pulse_max:
+            name, bound = ("pulse_min", pulse_min) if pulse < pulse_min else ("pulse_max", pulse_max)
+            raise r.fail(f"{key}.{name}", f"the joint limit legs.{leg}.limits.{joint}[{i}] = {math.degrees(angle):g} "
+                                          f"deg maps to a {pulse:.6g} µs pulse, beyond {name} {bound} µs")
+    if math.ceil(min(offsets)) > math.floor(max(offsets)):
+        raise r.fail(f"{key}.us_per_rad", f"the joint range legs.{leg}.limits.{joint} maps to less than one whole µs "
+                                          "of pulse")
+    return {"neutral": neutral, "us_per_rad": us_per_rad, "direction": direction, "pulse_min": pulse_min,
+            "pulse_max": pulse_max}
 
 
 def emit_cpp(robot: Robot, source: str) -> str:

@@ -142,10 +142,10 @@ class _Builder:
             raise self.error(key, f"robot file not found: {path}")
         from orchestrator.robot import load_robot
 
-        values = load_robot(path).parameters
+        values = load_robot(path).fmu_parameters()
         missing = []
         for v in plan.variables.values():
-            if not v.name.startswith("robot.") or not settable(v) or v.causality == "input":
+            if not v.name.startswith(("robot.", "servo.")) or not settable(v) or v.causality == "input":
                 continue
             if v.name not in values:
                 missing.append(v.name)

@@ -31,6 +31,39 @@ def test_default_robot_weighs_about_one_and_a_half_kilograms() -> None:
     assert load_robot(DEFAULT_ROBOT).total_mass() == pytest.approx(1.5, abs=0.05)
 
 
+def test_default_servos_are_the_datasheets_in_si() -> None:
+    robot = load_robot(DEFAULT_ROBOT)
+    s = robot.servo_parameters
+    assert robot.servo_model == "Hitec HS-645MG"
+    assert s["servo.max_speed"] == pytest.approx(math.radians(60) / 0.20)  # 0.20 s/60 deg = 5.236 rad/s
+    assert s["servo.tau"] == pytest.approx(0.020)
+    assert s["servo.deadband"] == 8
+    assert len(s) == 3 + 10 * 5
+    for leg, sign in (("left", 1), ("right", -1)):
+        assert s[f"servo.{leg}.hip_pitch.direction"] == sign
+        assert s[f"servo.{leg}.knee.neutral"] == 1500 + sign * 624  # knee range centred on 1500 us
+        assert (s[f"servo.{leg}.ankle_roll.pulse_min"], s[f"servo.{leg}.ankle_roll.pulse_max"]) == (553, 2520)
+    integers = [k for k in s if k.endswith(("neutral", "direction", "pulse_min", "pulse_max", "deadband"))]
+    assert all(type(s[k]) is int for k in integers)
+    assert robot.fmu_parameters() == {**robot.parameters, **s}
+
+
+def test_servo_speed_is_read_as_the_datasheet_gives_it(tmp_path: Path) -> None:
+    path = tmp_path / "r.toml"
+    path.write_text(DEFAULT_TEXT.replace('time_per_60deg = "0.20 s"', "time_per_60deg = 0.24", 1)
+                    .replace('time_constant = "20 ms"', "time_constant = 0", 1))
+    s = load_robot(path).servo_parameters
+    assert s["servo.max_speed"] == pytest.approx((math.pi / 3) / 0.24)  # the 4.8 V figure
+    assert s["servo.tau"] == 0.0
+
+
+def test_servos_section_is_required(tmp_path: Path) -> None:
+    path = tmp_path / "r.toml"
+    path.write_text(DEFAULT_TEXT[: DEFAULT_TEXT.index("[servos]")])
+    with pytest.raises(DanyError, match=r"r.toml: servos: missing$"):
+        load_robot(path)
+
+
 def test_unit_strings_convert_to_si(tmp_path: Path) -> None:
     text = DEFAULT_TEXT.replace("hip_offset = 0.06 ", 'hip_offset = "60 mm" ').replace(
         "mass = 0.580 ", 'mass = "580 g" '
@@ -60,6 +93,47 @@ BAD_CASES = [
     ('name = "Dany walker"', "name = 3", "name: expected a string, got int"),
     ('name = "Dany walker"', 'name = "Dany walker"\ncolour = "red"', "colour: unknown key"),
     ("[geometry]", "[geometry", "invalid TOML"),
+    # [servos]: the datasheet response and the per-joint calibration
+    ('model = "Hitec HS-645MG"', 'model = " "', "servos.model: name the servo"),
+    ('time_per_60deg = "0.20 s"', 'time_per_60deg = "0.20 deg"', "servos.time_per_60deg: unit 'deg' is not a time"),
+    ('time_per_60deg = "0.20 s"', "time_per_60deg = 0", "servos.time_per_60deg: 0 is out of range (0, 10]"),
+    ('time_constant = "20 ms"', 'time_constant = "-1 ms"', "servos.time_constant: -0.001 is out of range [0, 1]"),
+    ("deadband = 8 ", "deadband = -1 ", "servos.deadband: -1 is out of range [0, 100]"),
+    ("deadband = 8 ", "deadband = 8.5 ", "servos.deadband: expected a whole number of µs, got float 8.5"),
+    ("deadband = 8 ", "deadbands = 8 ", "servos.deadbands: unknown key (did you mean 'deadband'?)"),
+    ("knee =        { neutral = 2124,", "knee =        { neutral = 2124.0,",
+     "servos.left.knee.neutral: expected a whole number of µs, got float 2124.0"),
+    ("neutral = 2124, us_per_rad = 572.09", "neutral = 2124, us_per_rad = 0",
+     "servos.left.knee.us_per_rad: 0 is out of range (0, 5000]"),
+    ("neutral = 2124, us_per_rad = 572.09", 'neutral = 2124, us_per_rad = "572"',
+     "servos.left.knee.us_per_rad: expected a number of µs/rad, got str '572'"),
+    ("us_per_rad = 572.09, direction = 1,", "us_per_rad = 572.09, direction = 0,",
+     "servos.left.hip_roll.direction: expected +1 or -1 (the right leg mirrored), got 0"),
+    ("us_per_rad = 572.09, direction = 1,", "us_per_rad = 572.09, direction = true,",
+     "servos.left.hip_roll.direction: expected +1 or -1 (the right leg mirrored), got True"),
+    ("pulse_min = 553, pulse_max = 2520 }", "pulse_min = 2520, pulse_max = 553 }",
+     "servos.left.hip_roll.pulse_min: 2520 µs must be below pulse_max 553 µs"),
+    ("pulse_min = 553, pulse_max = 2520 }", "pulse_min = 0, pulse_max = 2520 }",
+     "servos.left.hip_roll.pulse_min: 0 is out of range [1, 3000]"),
+    ("hip_roll =    { neutral = 1500", "hip_roll =    { neutral = 2600",
+     "servos.left.hip_roll.neutral: 2600 µs must lie strictly between pulse_min 553 µs and pulse_max 2520 µs"),
+    ("pulse_max = 2520 }", "pulse_max = 2520, trim = 3 }", "servos.left.hip_roll.trim: unknown key"),
+    ("direction = 1, pulse_min = 553, pulse_max = 2520 }", "pulse_min = 553, pulse_max = 2520 }",
+     "servos.left.hip_roll.direction: missing"),
+    ("[servos.right]\nhip_roll", "[servos.right]\nhip_rol", "servos.right.hip_rol: unknown key"),
+    ("knee =        { neutral = 2124, us_per_rad = 572.09, direction = 1, pulse_min = 553",
+     "knee =        { neutral = 2124, us_per_rad = 572.09, direction = 1, pulse_min = 900",
+     "servos.left.knee.pulse_min: the joint limit legs.left.limits.knee[0] = -130 deg maps to a 825.969 µs pulse, "
+     "beyond pulse_min 900 µs"),
+    ('knee =        ["-130 deg", "5 deg"]', 'knee =        ["-160 deg", "5 deg"]',
+     "servos.left.knee.pulse_min: the joint limit legs.left.limits.knee[0] = -160 deg maps to a 526.4"),
+    ("knee =        { neutral = 876, us_per_rad = 572.09, direction = -1, pulse_min = 553, pulse_max = 2520 }",
+     "knee =        { neutral = 876, us_per_rad = 572.09, direction = -1, pulse_min = 553, pulse_max = 2100 }",
+     "servos.right.knee.pulse_max: the joint limit legs.right.limits.knee[0] = -130 deg maps to a 2174.03 µs pulse, "
+     "beyond pulse_max 2100 µs"),
+    # 10.02..10.08 deg at 572.09 us/rad: offsets 100.05..100.65 us, no whole µs inside
+    ('hip_roll =    ["-35 deg", "35 deg"]', 'hip_roll =    ["10.02 deg", "10.08 deg"]',
+     "servos.left.hip_roll.us_per_rad: the joint range legs.left.limits.hip_roll maps to less than one whole µs"),
 ]
 
 
@@ -98,3 +172,14 @@ def test_generated_cpp_lists_every_parameter_once() -> None:
     text = emit_cpp(robot, "robots/dany.toml")
     for name in robot.parameters:
         assert text.count(f'{{"{name}", ') == 1
+
+
+def test_generated_servo_cpp_lists_every_servo_parameter_once() -> None:
+    from orchestrator.robot import emit_servo_cpp
+
+    robot = load_robot(DEFAULT_ROBOT)
+    text = emit_servo_cpp(robot, "robots/dany.toml")
+    for name, value in robot.servo_parameters.items():
+        assert text.count(f'{{"{name}", {value!r}}}') == 1
+    assert 'default_servo_model() { return "Hitec HS-645MG"; }' in text
+    assert '{"robot.' not in text

@@ -1,0 +1,119 @@
+// The servo I/O model of the Dany walker: joint angle -> pulse width (the code a serial servo
+// driver calls) and the servo's response to its pulses (rate limit, first-order lag, dead band,
+// 1 µs pulse quantisation). Plain C++17, no FMI or LCM. The discrete model, in the order its
+// equations are applied, is in docs/servo.md.
+//
+// Pulse widths are whole microseconds by the nature of the servo protocol; everything else is SI.
+#pragma once
+
+#include "dany/kinematics.hpp"
+
+#include <array>
+#include <string>
+#include <vector>
+
+namespace dany::servo {
+
+// How one joint's servo maps joint angles to pulse widths: pulse = neutral + direction *
+// us_per_rad * angle, inside the joint limits and the pulse range.
+struct Calibration {
+  int neutral = 1500;       // µs: the pulse at joint angle 0
+  double us_per_rad = 500;  // µs per rad of joint angle, > 0
+  int direction = 1;        // +1: the pulse grows with the joint angle; -1: mirrored mounting
+  int pulse_min = 1000;     // µs: the narrowest pulse that may be emitted
+  int pulse_max = 2000;     // µs: the widest pulse that may be emitted
+  double angle_min = -1;    // rad: joint limits (robot.<leg>.<joint>.min/max)
+  double angle_max = 1;
+};
+
+// The response of a servo to its pulses (the datasheet's figures; one model for all joints).
+struct Response {
+  double max_speed = 5;  // rad/s: the rate limit
+  double tau = 0;        // s: time constant of the first-order lag (0: none)
+  int deadband = 0;      // µs: a pulse change smaller than this does not move the servo
+};
+
+constexpr int kLegs = 2;
+constexpr int kServos = kLegs * kinematics::kJoints;  // index = leg * kJoints + joint
+
+// Every servo of the robot: the shared response and each joint's calibration.
+struct ServoConfig {
+  Response response;
+  std::array<Calibration, kServos> joints{};
+
+  Calibration& joint(kinematics::Leg leg, int j) { return joints[index(leg, j)]; }
+  const Calibration& joint(kinematics::Leg leg, int j) const { return joints[index(leg, j)]; }
+  static int index(kinematics::Leg leg, int j) { return static_cast<int>(leg) * kinematics::kJoints + j; }
+};
+
+// Copies the joint limits of `robot` into the calibrations.
+void set_limits(ServoConfig& config, const kinematics::RobotModel& robot);
+
+// --- the pulse computation (what a serial driver calls) -------------------------------------
+
+// Whether the angle lies beyond the joint limits (and would be clamped).
+inline bool beyond_limits(const Calibration& c, double angle) { return angle < c.angle_min || angle > c.angle_max; }
+
+// The whole-µs offsets from neutral that stay inside the joint limits: [lo, hi].
+struct OffsetRange {
+  long lo, hi;
+};
+OffsetRange limit_offsets(const Calibration& c);
+
+// The pulse for a joint angle: the angle clamped to the joint limits, the offset
+// direction * us_per_rad * angle rounded to whole µs (half away from zero, so mirrored servos get
+// mirrored pulses), kept inside limit_offsets() and [pulse_min, pulse_max].
+int pulse_for(const Calibration& c, double angle);
+
+// The joint angle a pulse stands for: direction * (pulse - neutral) / us_per_rad.
+inline double angle_for(const Calibration& c, int pulse) {
+  return c.direction * static_cast<double>(pulse - c.neutral) / c.us_per_rad;
+}
+
+// --- validation -------------------------------------------------------------------------------
+
+// One infeasible parameter: its name (servo_params.hpp / robot_params.hpp), value and the rule.
+struct Problem {
+  std::string parameter;
+  double value;
+  std::string rule;
+};
+
+// Every problem of the configuration (empty: usable). Checks the calibration (us_per_rad > 0,
+// direction +-1, pulse_min < neutral < pulse_max, pulses > 0), the response (max_speed > 0,
+// tau >= 0, deadband >= 0, all finite) and that each joint's limits map inside its pulse range.
+std::vector<Problem> validate(const ServoConfig& config);
+
+// --- the servo response -----------------------------------------------------------------------
+
+using Angles = std::array<double, kServos>;
+using Pulses = std::array<int, kServos>;
+
+// All servos of the robot, stepped together. The configuration must be valid (validate()).
+class ServoBank {
+ public:
+  explicit ServoBank(const ServoConfig& config) : config_(config) {}
+
+  // Start at rest at the given commands: each servo at the angle of the pulse of its clamped,
+  // quantised command. Counts the clamped commands.
+  void start(const Angles& commands);
+  // Emit the pulses for `commands` and move every servo over h seconds.
+  void step(const Angles& commands, double h);
+
+  const Angles& position() const { return position_; }  // rad, the actual joint angles
+  const Pulses& pulse() const { return pulse_; }         // µs, the pulses emitted last
+  long long limit_hits() const { return limit_hits_; }   // commands clamped so far
+  const ServoConfig& config() const { return config_; }
+
+ private:
+  int emit(int i, double command);
+
+  ServoConfig config_;
+  Angles position_{};
+  Pulses pulse_{};
+  Pulses target_{};  // the pulse each servo is moving to (changes only by >= the dead band)
+  long long limit_hits_ = 0;
+  double lag_h_ = -1, lag_alpha_ = 1;  // 1 - exp(-h / tau), cached for the last h
+};
+
+}  // namespace dany::servo
