@@ -15,3 +15,4 @@ add_custom_target(dany_generate_default_robot DEPENDS ${DANY_DEFAULT_ROBOT_CPP})
 
 add_subdirectory(kinematics)
 add_subdirectory(servo)
+add_subdirectory(pendulum)

@@ -1,11 +1,13 @@
 // The kinematics FMU: forward kinematics of both legs and the whole-robot centre of mass, as a
-// pure feedthrough (no state): joint angles in, foot poses, joint points and the CoM out. The
+// pure feedthrough (no state): joint angles in, foot poses, joint points and the CoM out, plus the
+// sagittal vector from the support leg's ankle to the hip centre (for the pendulum FMU). The
 // parameters are the robot description (robot_params.hpp), their start values the default robot.
 #include "dany/default_robot.hpp"
 #include "dany/fmu/model.hpp"
 #include "dany/kinematics.hpp"
 #include "robot_parameters.hpp"
 
+#include <stdexcept>
 #include <string>
 #include <vector>
 
@@ -60,15 +62,31 @@ class KinematicsModel : public Model {
       t.output(std::string("com.") + kAxes[i], com_(i)).unit("m").depends_on(all_inputs)
           .description(std::string("whole-robot centre of mass, ") + kAxes[i] + " in the waist frame");
     }
+    t.input("support_leg", support_leg_).description("the support leg: 1 left, 2 right (from gait.support_leg)");
+    // The ankle point (DH frame 3 origin) moves with the first three joints of its leg only.
+    std::vector<std::string> support_inputs = {"support_leg"};
+    for (k::Leg leg : kLegs) {
+      for (int j = 0; j < 3; ++j) support_inputs.push_back(std::string(k::leg_name(leg)) + "." + k::joint_name(j));
+    }
+    t.output("support.ankle_to_hip.x", ankle_to_hip_x_).unit("m").depends_on(support_inputs)
+        .description("from the support leg's ankle-pitch axis to the hip centre (waist origin), x in the waist frame");
+    t.output("support.ankle_to_hip.z", ankle_to_hip_z_).unit("m").depends_on(support_inputs)
+        .description("from the support leg's ankle-pitch axis to the hip centre (waist origin), z in the waist frame");
     declare_robot_parameters(t, robot_);
     t.default_experiment({0, 1, 0.01, 0});
   }
 
   Status initialize(Logger& log) override {
-    return validate_robot_parameters(robot_, log) ? Status::OK : Status::Error;
+    const bool robot_ok = validate_robot_parameters(robot_, log);
+    const bool support_ok = check_support_leg(log);
+    return robot_ok && support_ok ? Status::OK : Status::Error;
   }
 
+  Status do_step(double, double, Logger& log) override { return check_support_leg(log) ? Status::OK : Status::Error; }
+
   void evaluate() override {
+    // A get cannot return a status but an exception: the adapter turns it into fmi2Error.
+    if (!valid_support_leg()) throw std::invalid_argument(support_leg_error());
     for (k::Leg leg : kLegs) {
       const k::JointVector& q = q_[index(leg)];
       LegOutputs& out = out_[index(leg)];
@@ -81,15 +99,29 @@ class KinematicsModel : public Model {
       out.ankle = points.ankle;
     }
     com_ = k::center_of_mass(robot_, q_[0], q_[1]);
+    const k::Vec3& ankle = out_[support_leg_ - 1].ankle;
+    ankle_to_hip_x_ = -ankle.x();
+    ankle_to_hip_z_ = -ankle.z();
   }
 
  private:
   static int index(k::Leg leg) { return static_cast<int>(leg); }
+  bool valid_support_leg() const { return support_leg_ == 1 || support_leg_ == 2; }
+  std::string support_leg_error() const {
+    return cat("support_leg = ", support_leg_, " is invalid: it must be 1 (left) or 2 (right)");
+  }
+  bool check_support_leg(Logger& log) const {
+    if (valid_support_leg()) return true;
+    log.error(support_leg_error());
+    return false;
+  }
 
   k::RobotModel robot_ = k::default_robot();
   k::JointVector q_[2] = {k::JointVector::Zero(), k::JointVector::Zero()};
   LegOutputs out_[2];
   k::Vec3 com_ = k::Vec3::Zero();
+  int support_leg_ = 1;
+  double ankle_to_hip_x_ = 0, ankle_to_hip_z_ = 0;
 };
 
 }  // namespace

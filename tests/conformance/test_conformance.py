@@ -84,7 +84,7 @@ def test_committed_reference_is_the_numpy_reference(fmu: str, robot_params: dict
 def test_kinematics_inputs_are_within_the_joint_limits(robot_params: dict[str, float]) -> None:
     inputs = read_csv(case_files("kinematics")[0])
     for name, values in inputs.items():
-        if name == "time":
+        if name in ("time", "support_leg"):
             continue
         lo, hi = robot_params[f"robot.{name}.min"], robot_params[f"robot.{name}.max"]
         assert lo <= values.min() and values.max() <= hi, f"{name} leaves [{lo}, {hi}]"

@@ -1,4 +1,5 @@
-"""Conformance reference of the kinematics FMU: the independent numpy DH chain."""
+"""Conformance reference of the kinematics FMU: the independent numpy DH chain. The support outputs
+are the sagittal vector from the support leg's ankle (DH frame 3 origin) to the waist origin."""
 
 from __future__ import annotations
 
@@ -7,6 +8,8 @@ from numpy.typing import NDArray
 
 from tests.conformance.tables import Table, held_inputs, snap_noise
 from tests.reference import dh_numpy
+
+SUPPORT_LEGS = {1: "left", 2: "right"}  # the kinematics input support_leg
 
 
 def reference(params: dict[str, float], inputs: Table, times: NDArray[np.float64]) -> Table:
@@ -33,5 +36,9 @@ def reference(params: dict[str, float], inputs: Table, times: NDArray[np.float64
         com = dh_numpy.center_of_mass(params, q["left"], q["right"])
         for i, axis in enumerate("xyz"):
             put(f"com.{axis}", com[i])
+        support = SUPPORT_LEGS[int(q_in["support_leg"][k])]
+        ankle = dh_numpy.leg_frames(params, support, q[support])[3][:3, 3]
+        put("support.ankle_to_hip.x", 0.0 - ankle[0])
+        put("support.ankle_to_hip.z", 0.0 - ankle[2])
     out.update({name: snap_noise(np.array(values)) for name, values in columns.items()})
     return out
