@@ -1,24 +1,19 @@
 // Timing of the kinematics core's hot paths. Prints a human-readable line and one machine-readable
 // line per metric:  BENCH name=<metric> ns_per_call=<x> [target_ns=<y>]
 // Reports only; it asserts nothing (timings depend on the machine).
+#include "bench_timing.hpp"
 #include "dany/default_robot.hpp"
 #include "dany/kinematics.hpp"
 
 #include <algorithm>
-#include <chrono>
 #include <cstdio>
 #include <random>
 #include <vector>
 
 using namespace dany::kinematics;
+using namespace dany::bench;
 
 namespace {
-
-constexpr int kSamples = 1024;     // distinct inputs, cycled, so nothing is constant-folded
-constexpr int kCalls = 400000;     // calls per repeat
-constexpr int kRepeats = 5;        // the fastest repeat is reported (least disturbed by the OS)
-
-volatile double g_sink;  // results flow here so the optimiser cannot drop the work
 
 double uniform(std::mt19937& rng, const JointLimit& lim) {
   return std::uniform_real_distribution<double>(lim.min, lim.max)(rng);
@@ -54,32 +49,6 @@ std::vector<Vec3> reachable_targets(const RobotModel& robot, Leg leg, std::mt199
     if (within_limits(m, q)) out.push_back(foot_to_waist(robot, leg, q).topRightCorner<3, 1>());
   }
   return out;
-}
-
-// Best-of-kRepeats nanoseconds per call of body(i), where body returns a value to accumulate.
-template <class Body>
-double time_ns(Body&& body) {
-  double best = 1e300;
-  for (int r = 0; r < kRepeats; ++r) {
-    double acc = 0;
-    const auto start = std::chrono::steady_clock::now();
-    for (int i = 0; i < kCalls; ++i) acc += body(i % kSamples);
-    const auto stop = std::chrono::steady_clock::now();
-    g_sink = acc;
-    best = std::min(best, std::chrono::duration<double, std::nano>(stop - start).count() / kCalls);
-  }
-  return best;
-}
-
-void report(const char* name, const char* what, double ns, double target_ns = 0) {
-  if (target_ns > 0) {
-    std::printf("%-24s %9.1f ns/call  (target %.0f ns: %s)  %s\n", name, ns, target_ns,
-                ns <= target_ns ? "met" : "MISSED", what);
-    std::printf("BENCH name=%s ns_per_call=%.1f target_ns=%.0f\n", name, ns, target_ns);
-  } else {
-    std::printf("%-24s %9.1f ns/call  %s\n", name, ns, what);
-    std::printf("BENCH name=%s ns_per_call=%.1f\n", name, ns);
-  }
 }
 
 }  // namespace

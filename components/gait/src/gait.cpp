@@ -1,0 +1,136 @@
+// The nominal gait as a function of time, the IK of its foot targets and the balance offset.
+// docs/gait.md derives the formulas used here.
+#include "dany/gait.hpp"
+
+#include "profiles.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <limits>
+
+namespace dany::gait {
+namespace {
+
+int idx(Leg leg) { return static_cast<int>(leg); }
+Leg other(Leg leg) { return leg == Leg::Left ? Leg::Right : Leg::Left; }
+// Step k stands on the left leg for even k (the right foot swings first).
+Leg support_of_step(int k) { return k % 2 == 0 ? Leg::Left : Leg::Right; }
+Phase single_support(Leg leg) { return leg == Leg::Left ? Phase::LeftSupport : Phase::RightSupport; }
+
+}  // namespace
+
+Gait::Gait(const kin::RobotModel& robot, const GaitParameters& params) : p_(params) {
+  hip_y_ = {robot.hip_y(Leg::Left), robot.hip_y(Leg::Right)};
+  sole_dx_ = 0.5 * (robot.foot.toe - robot.foot.heel);
+  t_ds_ = p_.double_support_ratio * p_.step_period;
+  t_ss_ = p_.step_period - t_ds_;
+  // The ramp-up puts the waist right above the support ankle in the middle of each steady single
+  // support; the ramp-down, in the final double support, stops it midway between the last two
+  // footprints (docs/gait.md, "Waist").
+  ramp_up_ = (1 + p_.double_support_ratio) * p_.step_period;
+  ramp_down_ = t_ds_;
+  speed_ = p_.step_length / p_.step_period;
+  t_ramp_down_ = step_start(p_.steps);
+  t_done_ = t_ramp_down_ + ramp_down_;
+}
+
+double Gait::waist_x(double t) const {
+  return speed_ * (ramp_up_ * profile::ramp_integral((t - p_.start_delay) / ramp_up_) -
+                   ramp_down_ * profile::ramp_integral((t - t_ramp_down_) / ramp_down_));
+}
+
+Vec2 Gait::sole_centre(Leg leg, double x) const { return Vec2(x + sole_dx_, hip_y_[idx(leg)]); }
+
+GaitState Gait::at(double t) const {
+  GaitState s;
+  const double L = p_.step_length;
+  const int n = p_.steps;
+  // Ground frame: x forward from the start position, y left, z up from the ground. Feet are
+  // (x, hip_y, z); the waist is at (waist_x, 0, hip_height).
+  std::array<double, 2> x{0, 0}, z{0, 0};
+  Vec2 zmp;
+  const double u = (t - p_.start_delay) / p_.step_period;
+  if (!(u >= 0)) {  // standing before the walk (also catches NaN)
+    zmp = 0.5 * (sole_centre(Leg::Left, 0) + sole_centre(Leg::Right, 0));
+  } else if (u >= n) {  // the final stance: the ZMP moves back to the middle, the waist comes to rest
+    const Leg last_support = support_of_step(n - 1);
+    s.support_leg = other(last_support);  // it landed last
+    s.step_index = n;
+    x[idx(last_support)] = (n - 1) * L;
+    x[idx(s.support_leg)] = n * L;
+    const double blend = profile::smoothstep((t - step_start(n)) / t_ds_);
+    const Vec2 from = sole_centre(last_support, x[idx(last_support)]);
+    const Vec2 middle = 0.5 * (from + sole_centre(s.support_leg, x[idx(s.support_leg)]));
+    zmp = from + blend * (middle - from);
+    s.done = t >= t_done_;
+  } else {
+    const int k = static_cast<int>(std::floor(u));
+    const Leg support = support_of_step(k), swing = other(support);
+    s.support_leg = support;
+    s.step_index = k;
+    x[idx(support)] = k * L;
+    const double lift_x = std::max(k - 1, 0) * L;  // where the swing foot stands before it swings
+    const double in_step = t - step_start(k);
+    if (in_step < t_ds_) {  // weight moves from the other foot (the middle, before the first step)
+      x[idx(swing)] = lift_x;
+      const Vec2 to = sole_centre(support, x[idx(support)]);
+      const Vec2 from = k == 0 ? 0.5 * (to + sole_centre(swing, lift_x)) : sole_centre(swing, lift_x);
+      zmp = from + profile::smoothstep(in_step / t_ds_) * (to - from);
+    } else {
+      s.phase = single_support(support);
+      const double sigma = (in_step - t_ds_) / t_ss_;
+      x[idx(swing)] = lift_x + ((k + 1) * L - lift_x) * profile::smoothstep(sigma);
+      z[idx(swing)] = p_.step_height * profile::bump(sigma);
+      zmp = sole_centre(support, x[idx(support)]);
+    }
+  }
+  s.waist_x = waist_x(t);
+  for (Leg leg : {Leg::Left, Leg::Right}) {
+    s.foot[idx(leg)] = Vec3(x[idx(leg)] - s.waist_x, hip_y_[idx(leg)], z[idx(leg)] - p_.hip_height);
+  }
+  s.zmp_ref = Vec2(zmp.x() - s.waist_x, zmp.y());
+  return s;
+}
+
+bool solve(const kin::RobotModel& robot, const GaitState& state, JointCommands& out, std::string* why) {
+  out.foot = state.foot;
+  for (Leg leg : {Leg::Left, Leg::Right}) {
+    const kin::IkResult ik = kin::inverse_kinematics(robot, leg, state.foot[idx(leg)]);
+    out.q[idx(leg)] = ik.q;  // NaN when not ok
+    if (!ik.ok()) {
+      if (why) {
+        const Vec3& p = state.foot[idx(leg)];
+        char buf[160];
+        std::snprintf(buf, sizeof buf, "the %s foot target (%.4g, %.4g, %.4g) m in the waist frame is unreachable (%s): ",
+                      kin::leg_name(leg), p.x(), p.y(), p.z(), kin::to_string(ik.status));
+        *why = buf + ik.reason;
+      }
+      for (JointVector& q : out.q) q.setConstant(std::numeric_limits<double>::quiet_NaN());
+      return false;
+    }
+  }
+  return true;
+}
+
+double ankle_roll_balance_sign(const kin::LegModel& leg) {
+  return std::sin(leg.dh[kin::HipRoll].alpha) * std::sin(leg.dh[kin::AnklePitch].alpha) < 0 ? -1.0 : 1.0;
+}
+
+JointCommands with_balance(const kin::RobotModel& robot, const JointCommands& nominal, double balance_m) {
+  JointCommands out = nominal;
+  const double c = std::cos(balance_m), s = std::sin(balance_m);
+  for (Leg leg : {Leg::Left, Leg::Right}) {
+    JointVector& q = out.q[idx(leg)];
+    q[kin::HipRoll] += balance_m;
+    q[kin::AnkleRoll] += ankle_roll_balance_sign(robot.leg(leg)) * balance_m;
+    // The hip-roll axis is the waist-x line through the leg base (0, hip_y, 0): rotate about it.
+    Vec3& p = out.foot[idx(leg)];
+    const double dy = p.y() - robot.hip_y(leg), dz = p.z();
+    p.y() = robot.hip_y(leg) + c * dy - s * dz;
+    p.z() = s * dy + c * dz;
+  }
+  return out;
+}
+
+}  // namespace dany::gait

@@ -1,0 +1,1 @@
+dany_add_fmu(NAME gait SOURCES gait_fmu.cpp LIBS dany_gait dany_fmu_robot_parameters)
