@@ -60,6 +60,10 @@ def _log_message(env: int | None, instance: bytes, status: int, category: bytes,
 _logger = fmi2CallbackLoggerTYPE(_log_message)
 
 
+# The FMI 2.0 standard log categories of non-OK statuses (section 2.1.5).
+STATUS_CATEGORIES = ("logStatusWarning", "logStatusDiscard", "logStatusError", "logStatusFatal", "logStatusPending")
+
+
 def read_model(path: Path) -> ModelDescription:
     """The model description of an FMI 2.0 co-simulation FMU; DanyError if it is none."""
     try:
@@ -200,6 +204,16 @@ class Slave:
         if not self.component:
             self.failed = ERROR
             raise SimulationError(f"FMU '{self.name}': fmi2Instantiate failed: {self.last_message(ERROR)}")
+        self._log_warnings_and_errors()
+
+    def _log_warnings_and_errors(self) -> None:
+        """Switch on the FMU's standard status categories only (FMI 2.0 section 2.1.5), so its
+        warnings and errors reach the master while it does not trace every call."""
+        wanted = [c.name for c in self.md.logCategories if c.name in STATUS_CATEGORIES]
+        if not wanted:
+            return
+        names = (c_char_p * len(wanted))(*[n.encode() for n in wanted])
+        self.check(self._dll.fmi2SetDebugLogging(self.component, 1, len(wanted), names), "fmi2SetDebugLogging")
 
     def setup_experiment(self, start: float, stop: float) -> None:
         self.check(self._dll.fmi2SetupExperiment(self.component, 0, 0.0, start, 1, stop), "fmi2SetupExperiment")
