@@ -1,9 +1,9 @@
 """The gait FMU at the walk scenario's 1 ms step: forward kinematics of its commanded angles
 (the independent numpy DH chain, never the C++ core) reaches its foot targets, the realised step
-length and height equal the parameters, the support sole stays flat on the ground, the swing foot
-lifts off and touches down with continuous velocity, the phase outputs follow the documented
-timeline, the balance input sways the torso with flat soles, and every infeasible parameter is
-an fmi2Error that names it and its limit."""
+length and height equal the parameters and the last step closes the feet, the support sole stays
+flat on the ground, the swing foot lifts off and touches down with continuous velocity, the phase
+outputs follow the documented timeline, the balance input sways the torso with flat soles, and
+every infeasible parameter is an fmi2Error that names it and its limit."""
 
 from __future__ import annotations
 
@@ -51,13 +51,12 @@ def walk_end(g: dict[str, float]) -> float:
 def max_foot_accel(g: dict[str, float]) -> float:
     """The largest foot acceleration the profiles allow (docs/gait.md): the quintic's peak |S''| =
     10/sqrt(3) over a swing of up to 2 step lengths, the bump's |B''| <= 24, both over the single
-    support, plus the waist's peak 1.875 v / ramp (the final double support's ramp is the shortest),
-    with 10 % margin. Second differences / H^2 measure it; a velocity jump dv between two samples
-    would read dv / H."""
+    support, plus the waist's peak 1.875 v / ramp with ramps of (1 + r) T, with 10 % margin. Second
+    differences / H^2 measure it; a velocity jump dv between two samples would read dv / H."""
     t_ss = (1 - g["double_support_ratio"]) * g["step_period"]
-    t_ds = g["double_support_ratio"] * g["step_period"]
+    ramp = (1 + g["double_support_ratio"]) * g["step_period"]
     swing = (10 / math.sqrt(3) * 2 * g["step_length"] + 24 * g["step_height"]) / t_ss**2
-    waist = 1.875 * g["step_length"] / g["step_period"] / t_ds
+    waist = 1.875 * g["step_length"] / g["step_period"] / ramp
     return 1.1 * (swing + waist)
 
 
@@ -137,6 +136,8 @@ def test_only_the_pitch_joints_walk(walk: Walk, robot_params: dict[str, float]) 
 
 
 def test_realised_step_length_and_height_equal_the_parameters(walk: Walk) -> None:
+    """Every step lands step_length ahead of the other foot; the last one (counted in `steps`)
+    lands beside it, closing the feet."""
     supports = walk.single_supports()
     assert len(supports) == walk.g["steps"]
     for n, (i, j, support) in enumerate(supports):
@@ -146,9 +147,13 @@ def test_realised_step_length_and_height_equal_the_parameters(walk: Walk) -> Non
         assert abs(lift[i:j + 1].max() - walk.g["step_height"]) <= MEASURE_TOL, f"step {n}: height"
         landed = j + 1  # the first row of the double support after the touch-down
         length = walk.foot[swing][landed, 0] - walk.foot[support][landed, 0]
-        assert abs(length - walk.g["step_length"]) <= MEASURE_TOL, f"step {n}: length {length}"
+        expected = walk.g["step_length"] if n < walk.g["steps"] - 1 else 0.0
+        assert abs(length - expected) <= MEASURE_TOL, f"step {n}: length {length}"
         # both soles on the ground after the touch-down
         assert abs(lift[landed]) <= FK_TOL
+    # the feet end side by side, (steps - 1) step lengths ahead of where they started
+    for leg in LEGS:
+        assert abs(walk.ground(leg)[-1, 0] - (walk.g["steps"] - 1) * walk.g["step_length"]) <= FK_TOL
 
 
 def test_support_sole_stays_flat_still_and_on_the_ground(walk: Walk) -> None:
@@ -205,9 +210,9 @@ def test_phases_follow_the_timeline(walk: Walk) -> None:
     done = r["done"].astype(bool)
     first = np.flatnonzero(done)[0]
     assert np.all(done[first:]) and abs(walk.t[first] - walk_end(g)) <= H + 1e-9
-    # at rest once done: the waist stops midway between the last two footprints
+    # at rest once done, right above the closed feet
     assert np.ptp(walk.waist_x[first:]) <= 1e-12
-    assert abs(walk.waist_x[-1] - (g["steps"] - 0.5) * g["step_length"]) <= 1e-12
+    assert abs(walk.waist_x[-1] - (g["steps"] - 1) * g["step_length"]) <= 1e-12
     assert np.all(np.diff(walk.waist_x) >= -1e-15), "the waist never walks backwards"
 
 
@@ -254,9 +259,17 @@ def test_balance_input_adds_m_to_both_roll_joints(balanced: tuple[Walk, Walk, fl
         np.testing.assert_array_equal(swayed.q[leg][:, 1:4], nominal.q[leg][:, 1:4])
 
 
-def test_balance_keeps_the_soles_flat_and_the_targets_reached(balanced: tuple[Walk, Walk, float]) -> None:
-    _, swayed, _ = balanced
-    test_commanded_angles_reach_the_foot_targets_with_flat_soles(swayed)
+def test_balance_keeps_the_soles_flat_and_turns_the_feet_about_the_hip_roll_axes(
+        balanced: tuple[Walk, Walk, float], robot_params: dict[str, float]) -> None:
+    """FK of the balanced commands: flat soles, and each foot where the pre-balance target lands
+    when turned by M about its hip-roll axis. The reported targets stay the pre-balance ones."""
+    nominal, swayed, m = balanced
+    for leg in LEGS:
+        np.testing.assert_array_equal(swayed.target[leg], nominal.target[leg])
+        assert np.max(np.abs(swayed.rotation[leg] - np.eye(3))) <= FK_TOL
+        turned = np.array([gait_numpy.balanced(robot_params, leg, q, p, m)[1]
+                           for q, p in zip(nominal.q[leg], nominal.target[leg], strict=True)])
+        assert np.max(np.abs(swayed.foot[leg] - turned)) <= FK_TOL
 
 
 def test_positive_balance_sways_the_torso_to_the_right(balanced: tuple[Walk, Walk, float],
@@ -292,12 +305,10 @@ def test_default_parameters_are_the_documented_ones(description: Any) -> None:
     assert variables["phase"].type == "Integer" and variables["done"].type == "Boolean"
 
 
-def test_only_roll_commands_and_lateral_targets_feed_through(description: Any) -> None:
+def test_only_the_roll_commands_feed_through(description: Any) -> None:
     m = next(v for v in description.modelVariables if v.name == "balance.M")
     feedthrough = {u.variable.name for u in description.outputs if m in u.dependencies}
-    expected = {f"cmd.{leg}.{j}" for leg in LEGS for j in ("hip_roll", "ankle_roll")}
-    expected |= {f"target.{leg}.{a}" for leg in LEGS for a in "yz"}
-    assert feedthrough == expected
+    assert feedthrough == {f"cmd.{leg}.{j}" for leg in LEGS for j in ("hip_roll", "ankle_roll")}
 
 
 class GaitSlave:
@@ -415,7 +426,8 @@ def test_outputs_show_the_standing_start_already_in_initialization_mode(new_slav
     s.set("hip_height", 0.3)
     s.set("balance.M", 0.02)
     during = s.fmu.getReal([s.vr[n] for n in names])
-    assert during[names.index("target.left.z")] == pytest.approx(-0.3 * math.cos(0.02), abs=1e-12)
+    assert during[names.index("target.left.z")] == -0.3
+    assert during[names.index("cmd.left.hip_roll")] == 0.02
     s.fmu.exitInitializationMode()
     assert s.fmu.getReal([s.vr[n] for n in names]) == during
     # unusable parameters: zeros (plus M) until initialisation reports them

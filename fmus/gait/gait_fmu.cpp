@@ -2,13 +2,14 @@
 // the servos. Its clock is the time since the start of the simulation. Each step computes the
 // nominal gait at the new time and its inverse kinematics; the balance input M (from the fuzzy
 // controller) is added to the roll joints when the outputs are read, so the commands follow M
-// within the same communication point (direct feedthrough M -> roll commands and foot targets
-// only). docs/gait.md documents every variable.
+// within the same communication point (direct feedthrough M -> the four roll commands only; the
+// foot targets are the pre-balance ones). docs/gait.md documents every variable.
 #include "dany/default_robot.hpp"
 #include "dany/fmu/model.hpp"
 #include "dany/gait.hpp"
 #include "robot_parameters.hpp"
 
+#include <array>
 #include <string>
 #include <vector>
 
@@ -53,10 +54,10 @@ class GaitModel : public Model {
     }
     for (k::Leg leg : kLegs) {
       for (int i = 0; i < 3; ++i) {
-        t.output(std::string("target.") + k::leg_name(leg) + "." + kAxes[i], commands_.foot[index(leg)](i)).unit("m")
-            .depends_on(i == 0 ? std::vector<std::string>{} : std::vector<std::string>{kBalanceInput})
-            .description(std::string(k::leg_name(leg)) + " foot target (foot-frame origin, on the sole), " + kAxes[i] +
-                         " in the waist frame");
+        t.output(std::string("target.") + k::leg_name(leg) + "." + kAxes[i], targets_[index(leg)](i)).unit("m")
+            .depends_on({})
+            .description(std::string(k::leg_name(leg)) + " foot target before the balance offset (foot-frame origin, on "
+                         "the sole), " + kAxes[i] + " in the waist frame");
       }
     }
     t.output("phase", phase_).depends_on({}).description("0 double support, 1 left support, 2 right support");
@@ -88,6 +89,7 @@ class GaitModel : public Model {
   void evaluate() override {
     if (!initialized_) preview_start();
     commands_ = g::with_balance(robot_, nominal_, balance_m_);
+    targets_ = state_.foot;
     phase_ = static_cast<int>(state_.phase);
     support_leg_ = index(state_.support_leg) + 1;
     step_index_ = state_.step_index;
@@ -144,7 +146,8 @@ class GaitModel : public Model {
   g::GaitState state_;
   g::JointCommands nominal_;
   // Outputs
-  g::JointCommands commands_;
+  g::JointCommands commands_;  // its foot member is unused: the targets are the pre-balance ones
+  std::array<k::Vec3, 2> targets_{k::Vec3::Zero(), k::Vec3::Zero()};
   int phase_ = 0, support_leg_ = 1, step_index_ = 0;
   g::Vec2 zmp_ref_ = g::Vec2::Zero();
   double waist_x_ = 0;

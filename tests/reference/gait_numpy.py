@@ -72,23 +72,25 @@ class Walk:
         self.t_ds = self.r * self.T
         self.y = {leg: dh_numpy.hip_y(robot, leg) for leg in LEGS}
         self.sole_dx = 0.5 * (robot["robot.foot.toe"] - robot["robot.foot.heel"])
-        # Step k: the right foot swings for even k, landing step_length ahead of the other foot.
+        # Step k: the right foot swings for even k, landing step_length ahead of the other foot;
+        # the last step lands beside it.
         self.swings: list[Swing] = []
         where = {"left": 0.0, "right": 0.0}
         for k in range(self.n):
             leg = "right" if k % 2 == 0 else "left"
             start = self.t0 + k * self.T
-            target = where["left" if leg == "right" else "right"] + self.L
+            target = where["left" if leg == "right" else "right"] + (self.L if k < self.n - 1 else 0.0)
             self.swings.append(Swing(leg, start + self.t_ds, start + self.T, where[leg], target))
             where[leg] = target
         self.end = self.t0 + self.n * self.T  # the last touch-down
         self.done_at = self.end + self.t_ds
 
     def waist_x(self, t: float) -> float:
-        """Velocity L/T ramped up over (1 + r) T from the start and down over r T from the last
-        touch-down (docs/gait.md, "Waist")."""
-        v, up, down = self.L / self.T, (1 + self.r) * self.T, self.t_ds
-        return v * (up * ramp_distance((t - self.t0) / up) - down * ramp_distance((t - self.end) / down))
+        """Velocity L/T, ramped up over (1 + r) T from the start of the walk and down over (1 + r) T
+        from the start of the last step (docs/gait.md, "Waist")."""
+        v, ramp = self.L / self.T, (1 + self.r) * self.T
+        last = self.t0 + (self.n - 1) * self.T
+        return v * ramp * (ramp_distance((t - self.t0) / ramp) - ramp_distance((t - last) / ramp))
 
     def ground_feet(self, t: float) -> dict[str, NDArray[np.float64]]:
         feet = {leg: np.array([0.0, self.y[leg], 0.0]) for leg in LEGS}
@@ -165,8 +167,8 @@ def numeric_ik(robot: dict[str, float], leg: str, target: NDArray, guess: NDArra
 
 
 def balanced(robot: dict[str, float], leg: str, q: NDArray, foot: NDArray, m: float) -> tuple[NDArray, NDArray]:
-    """The balance input M: +M on both roll joints; the foot turns by M about the hip-roll axis
-    (the waist-x line through the leg base)."""
+    """The balance input M: +M on both roll joints, and where that puts the foot: turned by M
+    about the hip-roll axis (the waist-x line through the leg base)."""
     q = q.copy()
     q[0] += m
     q[4] += m

@@ -201,15 +201,21 @@ std::vector<Problem> check_parameters(const kin::RobotModel& robot, const GaitPa
   GaitParameters in_place = p;
   in_place.step_length = 0;
   if (first_failure(robot, in_place)) {
-    const double limit = bisect(0, p.step_height, [&](double h) {
-      GaitParameters q = in_place;
-      q.step_height = h;
-      return !first_failure(robot, q);
-    });
-    problems.push_back(infeasible("step_height", p.step_height, "m",
-                                  format("the swing foot cannot rise this high with hip_height = %.6g m (%s); the "
-                                         "largest feasible step_height there is %.4f m",
-                                         p.hip_height, where.c_str(), round_down(limit))));
+    // Too high even in place. The limit: with this step length if a tiny lift walks, else in place.
+    auto walks_with = [&](GaitParameters q) {
+      return [&robot, q](double h) mutable {
+        q.step_height = h;
+        return !first_failure(robot, q);
+      };
+    };
+    const bool with_length = walks_with(p)(kBisectTol);
+    const double limit = bisect(kBisectTol, p.step_height, walks_with(with_length ? p : in_place));
+    problems.push_back(infeasible(
+        "step_height", p.step_height, "m",
+        format("the swing foot cannot rise this high with hip_height = %.6g m (%s); the largest feasible "
+               "step_height there is %.4f m %s",
+               p.hip_height, where.c_str(), round_down(limit),
+               with_length ? format("with step_length = %.6g m", p.step_length).c_str() : "stepping in place")));
     return problems;
   }
   const double limit = bisect(0, p.step_length, [&](double l) {

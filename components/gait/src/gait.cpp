@@ -25,19 +25,24 @@ Gait::Gait(const kin::RobotModel& robot, const GaitParameters& params) : p_(para
   sole_dx_ = 0.5 * (robot.foot.toe - robot.foot.heel);
   t_ds_ = p_.double_support_ratio * p_.step_period;
   t_ss_ = p_.step_period - t_ds_;
-  // The ramp-up puts the waist right above the support ankle in the middle of each steady single
-  // support; the ramp-down, in the final double support, stops it midway between the last two
-  // footprints (docs/gait.md, "Waist").
-  ramp_up_ = (1 + p_.double_support_ratio) * p_.step_period;
-  ramp_down_ = t_ds_;
+  // Ramps of (1 + r) T put the waist right above the support ankle in the middle of each steady
+  // single support, and stop it above the closed feet at the end of the final double support
+  // (docs/gait.md, "Waist").
+  ramp_ = (1 + p_.double_support_ratio) * p_.step_period;
   speed_ = p_.step_length / p_.step_period;
-  t_ramp_down_ = step_start(p_.steps);
-  t_done_ = t_ramp_down_ + ramp_down_;
+  t_ramp_down_ = step_start(p_.steps - 1);
+  t_done_ = t_ramp_down_ + ramp_;
 }
 
 double Gait::waist_x(double t) const {
-  return speed_ * (ramp_up_ * profile::ramp_integral((t - p_.start_delay) / ramp_up_) -
-                   ramp_down_ * profile::ramp_integral((t - t_ramp_down_) / ramp_down_));
+  return speed_ * ramp_ *
+         (profile::ramp_integral((t - p_.start_delay) / ramp_) - profile::ramp_integral((t - t_ramp_down_) / ramp_));
+}
+
+double Gait::landing_x(int k) const {
+  // Every step lands step_length ahead of the support foot at k L, except the last, which closes
+  // the feet beside it.
+  return (k < p_.steps - 1 ? k + 1 : k) * p_.step_length;
 }
 
 Vec2 Gait::sole_centre(Leg leg, double x) const { return Vec2(x + sole_dx_, hip_y_[idx(leg)]); }
@@ -53,12 +58,12 @@ GaitState Gait::at(double t) const {
   const double u = (t - p_.start_delay) / p_.step_period;
   if (!(u >= 0)) {  // standing before the walk (also catches NaN)
     zmp = 0.5 * (sole_centre(Leg::Left, 0) + sole_centre(Leg::Right, 0));
-  } else if (u >= n) {  // the final stance: the ZMP moves back to the middle, the waist comes to rest
+  } else if (u >= n) {  // the final stance, feet side by side: the ZMP moves back to the middle
     const Leg last_support = support_of_step(n - 1);
     s.support_leg = other(last_support);  // it landed last
     s.step_index = n;
     x[idx(last_support)] = (n - 1) * L;
-    x[idx(s.support_leg)] = n * L;
+    x[idx(s.support_leg)] = landing_x(n - 1);
     const double blend = profile::smoothstep((t - step_start(n)) / t_ds_);
     const Vec2 from = sole_centre(last_support, x[idx(last_support)]);
     const Vec2 middle = 0.5 * (from + sole_centre(s.support_leg, x[idx(s.support_leg)]));
@@ -80,7 +85,7 @@ GaitState Gait::at(double t) const {
     } else {
       s.phase = single_support(support);
       const double sigma = (in_step - t_ds_) / t_ss_;
-      x[idx(swing)] = lift_x + ((k + 1) * L - lift_x) * profile::smoothstep(sigma);
+      x[idx(swing)] = lift_x + (landing_x(k) - lift_x) * profile::smoothstep(sigma);
       z[idx(swing)] = p_.step_height * profile::bump(sigma);
       zmp = sole_centre(support, x[idx(support)]);
     }

@@ -3,11 +3,13 @@
 // into joint commands by the kinematics core's analytic inverse kinematics. Pure C++17 + Eigen:
 // no FMI, no I/O. docs/gait.md gives every formula and convention.
 //
-// In short: the waist stays upright at hip_height above the ground and moves forward with a smooth
-// velocity ramp; the support foot stays flat and still on the ground; the swing foot follows a
+// In short: the waist stays upright at hip_height above the ground and moves forward with smooth
+// velocity ramps; the support foot stays flat and still on the ground; the swing foot follows a
 // quintic profile in x and a C2 bump in z, so its velocity is continuous (zero over the ground) at
-// lift-off and touch-down. The first step swings the right foot (the left supports). Only the six
-// pitch joints walk (hip_roll = ankle_roll = 0); the four roll joints belong to the balance input M.
+// lift-off and touch-down. The first step swings the right foot (the left supports); every step
+// lands step_length ahead of the other foot, except the last, which brings the feet side by side.
+// Only the six pitch joints walk (hip_roll = ankle_roll = 0); the four roll joints belong to the
+// balance input M.
 #pragma once
 
 #include "dany/kinematics.hpp"
@@ -31,7 +33,7 @@ struct GaitParameters {
   double step_height = 0.02;          // m: apex of the swing sole above the ground
   double step_period = 1.0;           // s: one step = double support, then single support
   double double_support_ratio = 0.2;  // share of each step spent in double support, in (0, 1)
-  int steps = 10;                     // number of steps, >= 1
+  int steps = 10;                     // number of steps, >= 1, the last one closing the feet
   double hip_height = 0.33;           // m: height of the waist-frame origin above the ground
   double start_delay = 0.5;           // s: standing still before the first step
 };
@@ -48,7 +50,7 @@ struct GaitState {
   int step_index = 0;  // the step in progress (0-based); 0 before the walk, `steps` after it
   bool done = false;   // the walk is over and the robot stands still
   // Foot targets (foot-frame origins, on the sole), waist frame; the soles are parallel to the
-  // ground. Indexed by Leg.
+  // ground. Indexed by Leg. These are the pre-balance targets (balance input M = 0).
   std::array<Vec3, 2> foot{Vec3::Zero(), Vec3::Zero()};
   // Centre of the current support polygon, in the waist frame of the unswayed robot (x, y).
   Vec2 zmp_ref = Vec2::Zero();
@@ -73,6 +75,7 @@ class Gait {
 
  private:
   double waist_x(double t) const;
+  double landing_x(int k) const;  // where the swing foot of step k lands, ground frame [m]
   // Sole centre (support-polygon centre of one foot) in the ground frame, for a foot at world x.
   Vec2 sole_centre(Leg leg, double x) const;
 
@@ -80,7 +83,7 @@ class Gait {
   std::array<double, 2> hip_y_{0, 0};  // foot y (under each hip) [m], by Leg
   double sole_dx_ = 0;                 // sole centre ahead of the foot-frame origin [m]
   double t_ds_ = 0, t_ss_ = 0;         // phase durations [s]
-  double ramp_up_ = 0, ramp_down_ = 0; // waist velocity ramps [s]
+  double ramp_ = 0;                    // waist velocity ramps [s]
   double speed_ = 0;                   // mean waist speed [m/s]
   double t_ramp_down_ = 0, t_done_ = 0;
 };
