@@ -31,6 +31,9 @@ build: $(BUILD)/CMakeCache.txt
 demo: build
 	$(VENV)/bin/dany run scenarios/squat.toml -o results
 	$(VENV)/bin/dany plot results/squat.csv -o results
+	$(VENV)/bin/dany run scenarios/walk.toml -o results
+	$(VENV)/bin/dany plot results/walk.csv -o results
+	$(VENV)/bin/dany animate results/walk.csv -o results/walk.gif
 
 lint: $(STAMP)
 	$(PY) -m ruff check orchestrator tests bench
