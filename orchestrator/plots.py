@@ -34,6 +34,7 @@ def plot_result(csv_path: Path, out_dir: Path) -> list[Path]:
         ("joints", plot_joint_angles),
         ("feet", plot_foot_trajectories),
         ("ankle_torque", plot_ankle_torque),
+        ("zmp", plot_zmp),
     ]
     written = [out for name, plot in plots if plot(table, out := out_dir / f"{stem}_{name}.png")]
     if not written:
@@ -163,6 +164,64 @@ def plot_ankle_torque(table: ResultTable, out: Path) -> bool:
     ax.grid(alpha=0.3)
     ax.legend(loc="upper right", ncol=3, fontsize=8)
     ax.set_title(f"{table.path.name}: sagittal ankle torque (inverted pendulum)")
+    fig.tight_layout()
+    fig.savefig(out, dpi=110)
+    plt.close(fig)
+    return True
+
+
+def plot_zmp(table: ResultTable, out: Path) -> bool:
+    """The ZMP inside the support polygon: lateral (y) over time with the polygon's bounds, the
+    controller's view (reference, ZMP in the gait's frame, the balance command M), and the top
+    view (x-y) of the ZMP path over the soles that supported it."""
+    robot = table.find_prefix("zmp_inside")
+    bounds = [f"{robot}support.{b}" for b in ("x_min", "x_max", "y_min", "y_max")] if robot is not None else []
+    if robot is None or not table.has(f"{robot}zmp.x", f"{robot}zmp.y", *bounds):
+        return False
+    t = table.time
+    x, y = table.columns[f"{robot}zmp.x"], table.columns[f"{robot}zmp.y"]
+    x0, x1, y0, y1 = (table.columns[b] for b in bounds)
+    inside = table.columns[f"{robot}zmp_inside"] != 0
+    plt = _pyplot()
+    fig = plt.figure(figsize=(11, 9))
+    grid = fig.add_gridspec(3, 1, height_ratios=[1.2, 1, 1.3])
+    lateral = fig.add_subplot(grid[0])
+    lateral.fill_between(t, y0, y1, step="post", color="tab:green", alpha=0.2, label="support polygon (y)")
+    lateral.plot(t, y, color="k", lw=1, label="ZMP y")
+    if (~inside).any():
+        lateral.plot(t[~inside], y[~inside], "r.", ms=2, label=f"outside ({(~inside).mean():.1%} of the time)")
+    lateral.set_ylabel("lateral, world y [m]")
+    lateral.legend(loc="upper right", ncol=3, fontsize=8)
+    lateral.grid(alpha=0.3)
+    lateral.set_title(f"{table.path.name}: ZMP and support polygon")
+
+    control = fig.add_subplot(grid[1], sharex=lateral)
+    ref = table.find_prefix("zmp_ref.y")
+    if ref is not None:
+        control.plot(t, table.columns[f"{ref}zmp_ref.y"], "--", color="tab:green", lw=1.2, label="zmp_ref.y (gait)")
+    if table.has(f"{robot}zmp_ctrl.y"):
+        control.plot(t, table.columns[f"{robot}zmp_ctrl.y"], color="k", lw=1, label="ZMP y, gait frame")
+    control.set_ylabel("controller frame y [m]")
+    control.set_xlabel("time [s]")
+    control.grid(alpha=0.3)
+    fuzzy = table.find_prefix("M")
+    if fuzzy is not None and fuzzy.endswith(".") and f"{fuzzy}M" in table.columns:
+        twin = control.twinx()
+        twin.plot(t, np.degrees(table.columns[f"{fuzzy}M"]), color="tab:purple", lw=1, label="balance M")
+        twin.set_ylabel("M [deg]", color="tab:purple")
+    control.legend(loc="upper left", fontsize=8)
+
+    top = fig.add_subplot(grid[2])
+    polygons = np.unique(np.stack([x0, x1, y0, y1], axis=1).round(6), axis=0)
+    for a, b, c, d in polygons:
+        top.add_patch(plt.Rectangle((a, c), b - a, d - c, fill=True, alpha=0.08, color="tab:green", lw=0.5))
+    top.plot(x, y, color="k", lw=0.8, label="ZMP")
+    top.plot(x[~inside], y[~inside], "r.", ms=1.5)
+    top.set_aspect("equal")
+    top.set_xlabel("world x [m]")
+    top.set_ylabel("world y [m]")
+    top.set_title("top view: ZMP path over the supporting soles")
+    top.grid(alpha=0.3)
     fig.tight_layout()
     fig.savefig(out, dpi=110)
     plt.close(fig)
