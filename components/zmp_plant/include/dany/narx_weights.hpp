@@ -1,0 +1,60 @@
+// The NARX weights file of the NN ZMP plant (thesis section 4.3.2): a line-based "key = value"
+// text format, version 1, documented in docs/zmp_plant.md. Pure C++17 + Eigen: no FMI.
+//
+// The reader is hand-written (about 300 lines with its messages): the project's C++ dependencies
+// are Eigen and the FMI headers only, and the format is deliberately small. Every problem is a
+// WeightsError whose message names the file, the line (when there is one) and the field.
+#pragma once
+
+#include <Eigen/Core>
+
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+namespace dany::zmp_plant {
+
+// The regressors of version 1, in the order of the network's inputs.
+constexpr int kRegressors = 4;  // M(k), M(k-1), M(k-2), zmp(k-1)
+constexpr const char* kRegressorNames = "M(k) M(k-1) M(k-2) zmp(k-1)";
+constexpr const char* kFormatName = "dany-narx";
+constexpr int kFormatVersion = 1;
+
+enum class Activation { Tanh, Linear };
+
+struct Layer {
+  Eigen::MatrixXd weights;  // rows: this layer's neurons; columns: the previous layer's outputs
+  Eigen::VectorXd biases;
+  Activation activation = Activation::Tanh;
+};
+
+struct NarxWeights {
+  std::string description;
+  double sample_time = 0;        // [s] the sample time the network was trained at
+  std::vector<int> sizes;        // layer sizes, the inputs first (kRegressors) and the output last (1)
+  std::vector<Layer> layers;     // sizes.size() - 1 layers
+  Eigen::Vector4d input_min, input_max;  // min-max scaling of the regressors (unscaled units, SI)
+  double output_min = 0, output_max = 0; // min-max scaling of zmp [m]
+};
+
+// what() is "<source>[, line <line>]: <detail>", detail being "<field>: <problem>" when a field is
+// at fault.
+class WeightsError : public std::runtime_error {
+ public:
+  WeightsError(const std::string& source, int line, const std::string& detail)
+      : std::runtime_error(source + (line > 0 ? ", line " + std::to_string(line) : "") + ": " + detail),
+        line_(line), detail_(detail) {}
+  int line() const { return line_; }  // 0: not at one line (a missing field, an unreadable file)
+  const std::string& detail() const { return detail_; }
+
+ private:
+  int line_;
+  std::string detail_;
+};
+
+// Parse and validate the text of a weights file; `source` names it in the messages.
+NarxWeights parse_weights(const std::string& text, const std::string& source);
+// Read and parse the file at `path` (a WeightsError if it cannot be read).
+NarxWeights load_weights(const std::string& path);
+
+}  // namespace dany::zmp_plant
