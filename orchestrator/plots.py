@@ -170,6 +170,16 @@ def plot_ankle_torque(table: ResultTable, out: Path) -> bool:
     return True
 
 
+def _robust_limits(frame: np.ndarray, signal: np.ndarray, margin: float = 0.02) -> tuple[float, float]:
+    """Axis limits covering `frame` and the bulk of `signal` (1st..99th percentile), so that a few
+    wild samples (a ZMP near lift-off) do not flatten the plot; they stay marked, off the axes."""
+    finite = signal[np.isfinite(signal)]
+    lo, hi = float(np.min(frame)), float(np.max(frame))
+    if finite.size:
+        lo, hi = min(lo, float(np.percentile(finite, 1))), max(hi, float(np.percentile(finite, 99)))
+    return lo - margin, hi + margin
+
+
 def plot_zmp(table: ResultTable, out: Path) -> bool:
     """The ZMP inside the support polygon: lateral (y) over time with the polygon's bounds, the
     controller's view (reference, ZMP in the gait's frame, the balance command M), and the top
@@ -190,6 +200,7 @@ def plot_zmp(table: ResultTable, out: Path) -> bool:
     lateral.plot(t, y, color="k", lw=1, label="ZMP y")
     if (~inside).any():
         lateral.plot(t[~inside], y[~inside], "r.", ms=2, label=f"outside ({(~inside).mean():.1%} of the time)")
+    lateral.set_ylim(*_robust_limits(np.concatenate([y0, y1]), y))
     lateral.set_ylabel("lateral, world y [m]")
     lateral.legend(loc="upper right", ncol=3, fontsize=8)
     lateral.grid(alpha=0.3)
@@ -201,6 +212,9 @@ def plot_zmp(table: ResultTable, out: Path) -> bool:
         control.plot(t, table.columns[f"{ref}zmp_ref.y"], "--", color="tab:green", lw=1.2, label="zmp_ref.y (gait)")
     if table.has(f"{robot}zmp_ctrl.y"):
         control.plot(t, table.columns[f"{robot}zmp_ctrl.y"], color="k", lw=1, label="ZMP y, gait frame")
+    if table.has(f"{robot}zmp_ctrl.y"):
+        control.set_ylim(*_robust_limits(np.concatenate([y0 - y0.mean(), y1 - y1.mean()]),
+                                         table.columns[f"{robot}zmp_ctrl.y"]))
     control.set_ylabel("controller frame y [m]")
     control.set_xlabel("time [s]")
     control.grid(alpha=0.3)
@@ -217,6 +231,8 @@ def plot_zmp(table: ResultTable, out: Path) -> bool:
         top.add_patch(plt.Rectangle((a, c), b - a, d - c, fill=True, alpha=0.08, color="tab:green", lw=0.5))
     top.plot(x, y, color="k", lw=0.8, label="ZMP")
     top.plot(x[~inside], y[~inside], "r.", ms=1.5)
+    top.set_xlim(*_robust_limits(np.concatenate([x0, x1]), x))
+    top.set_ylim(*_robust_limits(np.concatenate([y0, y1]), y))
     top.set_aspect("equal")
     top.set_xlabel("world x [m]")
     top.set_ylabel("world y [m]")
