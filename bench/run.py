@@ -12,9 +12,11 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 BENCHES: list[list[str]] = [
     [str(ROOT / "build" / "bench" / "bench_kinematics")],
+    [str(ROOT / "build" / "bench" / "bench_robot")],
     [str(ROOT / "build" / "bench" / "bench_gait")],
     [sys.executable, str(ROOT / "bench" / "bench_orchestrator.py")],
     [sys.executable, str(ROOT / "bench" / "bench_walk.py")],
+    [sys.executable, str(ROOT / "bench" / "bench_fuzzy.py")],  # runs build/bench/bench_fuzzy, then scikit-fuzzy
 ]
 
 
