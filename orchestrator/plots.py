@@ -228,7 +228,7 @@ def plot_zmp(table: ResultTable, out: Path) -> bool:
     top = fig.add_subplot(grid[2])
     polygons = np.unique(np.stack([x0, x1, y0, y1], axis=1).round(6), axis=0)
     for a, b, c, d in polygons:
-        top.add_patch(plt.Rectangle((a, c), b - a, d - c, fill=True, alpha=0.08, color="tab:green", lw=0.5))
+        top.add_patch(plt.Rectangle((a, c), b - a, d - c, fill=False, edgecolor="tab:green", alpha=0.6, lw=0.8))
     top.plot(x, y, color="k", lw=0.8, label="ZMP")
     top.plot(x[~inside], y[~inside], "r.", ms=1.5)
     top.set_xlim(*_robust_limits(np.concatenate([x0, x1]), x))
@@ -236,7 +236,7 @@ def plot_zmp(table: ResultTable, out: Path) -> bool:
     top.set_aspect("equal")
     top.set_xlabel("world x [m]")
     top.set_ylabel("world y [m]")
-    top.set_title("top view: ZMP path over the supporting soles")
+    top.set_title("top view: ZMP path and the support polygons' bounds")
     top.grid(alpha=0.3)
     fig.tight_layout()
     fig.savefig(out, dpi=110)
