@@ -24,6 +24,7 @@ const std::map<std::string, UnitDef>& known_units() {
       {"m", {{0, 1, 0, 0, 0, 0, 0, 0}}},
       {"mm", {{0, 1, 0, 0, 0, 0, 0, 0}, 1e-3}},
       {"s", {{0, 0, 1, 0, 0, 0, 0, 0}}},
+      {"1/m", {{0, -1, 0, 0, 0, 0, 0, 0}}},
       {"us", {{0, 0, 1, 0, 0, 0, 0, 0}, 1e-6}},  // servo pulse widths (Integer variables carry no unit in FMI 2.0)
       {"us/rad", {{0, 0, 1, 0, 0, 0, 0, -1}, 1e-6}},
       {"Hz", {{0, 0, -1, 0, 0, 0, 0, 0}}},

@@ -1,0 +1,43 @@
+"""Closed-loop balance (issue 4 acceptance): the fuzzy controller keeps the virtual robot's ZMP
+inside the support polygon for at least 99 % of the walk; without it the scenario reports how
+often the ZMP leaves. Both numbers come from the scenario summary and are checked against the
+recorded zmp_inside column."""
+
+from __future__ import annotations
+
+import re
+from pathlib import Path
+
+import pytest
+
+from orchestrator.result_table import ResultTable
+from tests.cosim_helpers import dany
+
+INSIDE = "time the ZMP is inside the support polygon"
+
+
+def run(tmp_path: Path, scenario: str) -> tuple[float, ResultTable, str]:
+    result = dany("run", f"scenarios/{scenario}.toml", "-o", tmp_path)
+    assert result.returncode == 0, result.stderr
+    match = re.search(rf"  {INSIDE}: ([0-9.]+)% \(fraction_true\)", result.stdout)
+    assert match, result.stdout
+    table = ResultTable(tmp_path / f"{scenario}.csv")
+    return float(match.group(1)) / 100, table, result.stdout
+
+
+def test_the_fuzzy_controller_keeps_the_zmp_inside(tmp_path: Path) -> None:
+    inside, table, _ = run(tmp_path, "walk_balance")
+    assert inside == pytest.approx(table.columns["robot.zmp_inside"].mean(), abs=1e-4)
+    assert inside >= 0.99
+    assert abs(table.columns["fuzzy.M"]).max() > 0.1  # it does sway the torso
+    assert table.columns["gait.done"][-1] == 1
+
+
+def test_without_the_controller_the_zmp_leaves(tmp_path: Path) -> None:
+    inside, table, stdout = run(tmp_path, "walk_open_loop")
+    assert inside == pytest.approx(table.columns["robot.zmp_inside"].mean(), abs=1e-4)
+    assert inside < 0.9
+    assert (table.columns["fuzzy.M"] == 0).all()
+    plot = dany("plot", tmp_path / "walk_open_loop.csv", "-o", tmp_path)
+    assert plot.returncode == 0, plot.stderr
+    assert f"{tmp_path / 'walk_open_loop_zmp.png'}\n" in plot.stdout
