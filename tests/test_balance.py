@@ -8,6 +8,7 @@ from __future__ import annotations
 import re
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from orchestrator.result_table import ResultTable
@@ -41,3 +42,13 @@ def test_without_the_controller_the_zmp_leaves(tmp_path: Path) -> None:
     plot = dany("plot", tmp_path / "walk_open_loop.csv", "-o", tmp_path)
     assert plot.returncode == 0, plot.stderr
     assert f"{tmp_path / 'walk_open_loop_zmp.png'}\n" in plot.stdout
+
+
+def test_the_same_controller_balances_the_nn_plant(tmp_path: Path) -> None:
+    result = dany("run", "scenarios/balance_nn.toml", "-o", tmp_path)
+    assert result.returncode == 0, result.stderr
+    assert "largest |zmp_ref - zmp| of the NN plant after the first step [m]: " in result.stdout
+    table = ResultTable(tmp_path / "balance_nn.csv")
+    ref, zmp = table.columns["gait.zmp_ref.y"], table.columns["zmp_plant.zmp"]
+    assert float(np.corrcoef(ref, zmp)[0, 1]) > 0.9  # the NN plant's ZMP follows the reference
+    assert np.sign(table.columns["fuzzy.M"][table.columns["gait.phase"] == 1]).mean() < -0.5  # left support: M < 0
