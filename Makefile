@@ -34,6 +34,8 @@ demo: build
 	$(VENV)/bin/dany run scenarios/walk.toml -o results
 	$(VENV)/bin/dany plot results/walk.csv -o results
 	$(VENV)/bin/dany animate results/walk.csv -o results/walk.gif
+	$(VENV)/bin/dany run scenarios/walk_balance.toml -o results
+	$(VENV)/bin/dany plot results/walk_balance.csv -o results
 
 lint: $(STAMP)
 	$(PY) -m ruff check orchestrator tests bench
