@@ -18,12 +18,13 @@ from typing import Any
 
 import numpy as np
 import pytest
-from fmpy import extract, read_model_description
+from fmpy import read_model_description
 from fmpy.fmi2 import FMU2Slave, fmi2Error, fmi2OK
 
 from tests.conformance.fuzzy import reference as ref
 from tests.conftest import BUILD, FMU_DIR, ROOT
 from tests.cosim_helpers import run_scenario, write_scenario
+from tests.fmu_fixtures import freed_instances, unzip_fmu
 from tests.test_fmi_adapter import Messages, make_callbacks, status_of
 
 LIB_PATH = BUILD / "lib" / "libdany_fuzzy_c.so"
@@ -483,9 +484,7 @@ class FuzzySlave:
 
 @pytest.fixture(scope="module")
 def unzipped(tmp_path_factory: pytest.TempPathFactory) -> str:
-    if not FMU.exists():
-        pytest.fail(f"{FMU} is missing: run `make build` first")
-    return extract(str(FMU), unzipdir=str(tmp_path_factory.mktemp("fuzzy")))
+    return unzip_fmu(FMU, tmp_path_factory)
 
 
 @pytest.fixture(scope="module")
@@ -495,15 +494,7 @@ def description(unzipped: str) -> Any:
 
 @pytest.fixture
 def new_slave(unzipped: str, description: Any) -> Iterator[Callable[[], FuzzySlave]]:
-    made: list[FuzzySlave] = []
-
-    def make() -> FuzzySlave:
-        made.append(FuzzySlave(unzipped, description))
-        return made[-1]
-
-    yield make
-    for s in made:
-        s.fmu.freeInstance()
+    yield from freed_instances(lambda: FuzzySlave(unzipped, description))
 
 
 def test_fmu_interface(description: Any) -> None:

@@ -20,6 +20,7 @@ from fmpy.fmi2 import FMU2Slave, fmi2Discard, fmi2Error, fmi2OK, fmi2Terminated
 from numpy.typing import NDArray
 
 from tests.conftest import FMU_DIR
+from tests.fmu_fixtures import freed_instances
 from tests.reference import dh_numpy, gait_numpy
 from tests.test_fmi_adapter import Messages, make_callbacks
 
@@ -343,15 +344,7 @@ def unzipped(tmp_path_factory: pytest.TempPathFactory) -> str:
 
 @pytest.fixture
 def new_slave(unzipped: str, description: Any) -> Iterator[Any]:
-    made: list[GaitSlave] = []
-
-    def make() -> GaitSlave:
-        made.append(GaitSlave(unzipped, description))
-        return made[-1]
-
-    yield make
-    for s in made:
-        s.fmu.freeInstance()
+    yield from freed_instances(lambda: GaitSlave(unzipped, description))
 
 
 RANGE_ERRORS = [

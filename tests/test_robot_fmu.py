@@ -9,6 +9,7 @@ tests/conformance/robot/reference.py for non-default parameters."""
 
 from __future__ import annotations
 
+import itertools
 import math
 from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
@@ -25,6 +26,7 @@ from tests.conformance.robot.reference import reference as numpy_reference
 from tests.conformance.tables import output_times, read_csv, read_opt
 from tests.conformance.test_conformance import structured
 from tests.conftest import FMU_DIR
+from tests.fmu_fixtures import freed_instances
 from tests.reference import dh_numpy
 from tests.test_fmi_adapter import Messages, make_callbacks, status_of
 
@@ -108,15 +110,8 @@ class Robot:
 
 @pytest.fixture
 def new_robot(tmp_path: Path) -> Iterator[Callable[[], Robot]]:
-    made: list[Robot] = []
-
-    def make() -> Robot:
-        made.append(Robot(tmp_path / f"robot{len(made)}"))
-        return made[-1]
-
-    yield make
-    for r in made:
-        r.fmu.freeInstance()
+    count = itertools.count()
+    yield from freed_instances(lambda: Robot(tmp_path / f"robot{next(count)}"))
 
 
 def only_mass(robot_params: dict[str, float], body: str, mass: float = 1.0) -> dict[str, float]:

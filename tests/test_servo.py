@@ -12,7 +12,7 @@ from typing import Any
 
 import numpy as np
 import pytest
-from fmpy import extract, read_model_description
+from fmpy import read_model_description
 from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import FMU2Slave
 
@@ -20,6 +20,7 @@ from orchestrator.robot import load_robot
 from tests.conformance.servo.reference import NAMES, simulate
 from tests.conftest import DEFAULT_ROBOT, FMU_DIR
 from tests.cosim_helpers import read_result, run_scenario, write_scenario
+from tests.fmu_fixtures import freed_instances, unzip_fmu
 from tests.test_fmi_adapter import Messages, make_callbacks
 
 SERVO_FMU = FMU_DIR / "servo.fmu"
@@ -99,9 +100,7 @@ class Servo:
 
 @pytest.fixture(scope="module")
 def unzipped(tmp_path_factory: pytest.TempPathFactory) -> str:
-    if not SERVO_FMU.exists():
-        pytest.fail(f"{SERVO_FMU} is missing: run `make build` first")
-    return extract(str(SERVO_FMU), unzipdir=str(tmp_path_factory.mktemp("servo")))
+    return unzip_fmu(SERVO_FMU, tmp_path_factory)
 
 
 @pytest.fixture(scope="module")
@@ -111,15 +110,7 @@ def description(unzipped: str) -> Any:
 
 @pytest.fixture
 def servo(unzipped: str, description: Any) -> Iterator[Any]:
-    made: list[Servo] = []
-
-    def make() -> Servo:
-        made.append(Servo(unzipped, description))
-        return made[-1]
-
-    yield make
-    for s in made:
-        s.fmu.freeInstance()
+    yield from freed_instances(lambda: Servo(unzipped, description))
 
 
 def expected_pulse(q: np.ndarray) -> np.ndarray:

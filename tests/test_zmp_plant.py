@@ -8,6 +8,7 @@ the line numbers counted here in the file text."""
 from __future__ import annotations
 
 import ctypes
+import itertools
 import re
 import subprocess
 from collections.abc import Callable, Iterator
@@ -20,6 +21,7 @@ from fmpy.fmi2 import FMU2Slave, fmi2Error, fmi2OK, fmi2Warning
 
 from tests.conftest import BUILD, FMU_DIR, ROOT
 from tests.cosim_helpers import dany, read_result, write_scenario
+from tests.fmu_fixtures import freed_instances
 from tests.reference import make_example_weights, narx_numpy
 from tests.test_fmi_adapter import Messages, make_callbacks, status_of
 
@@ -80,15 +82,8 @@ class Slave:
 
 @pytest.fixture
 def new_slave(tmp_path: Path) -> Iterator[Callable[[], Slave]]:
-    made: list[Slave] = []
-
-    def make() -> Slave:
-        made.append(Slave(tmp_path / f"fmu{len(made)}"))
-        return made[-1]
-
-    yield make
-    for s in made:
-        s.fmu.freeInstance()
+    count = itertools.count()
+    yield from freed_instances(lambda: Slave(tmp_path / f"fmu{next(count)}"))
 
 
 @pytest.fixture(scope="module")
