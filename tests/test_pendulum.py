@@ -228,6 +228,23 @@ def test_differences_are_exact_for_low_degree_polynomials(new_slave: Callable[..
     assert cubic[2]["theta_ddot"] != pytest.approx(2 * c2 + 6 * c3 * times[2], rel=1e-6)
 
 
+def test_acceleration_filter_is_a_first_order_lag_on_theta_ddot(new_slave: Callable[..., Slave]) -> None:
+    """On a quadratic the raw second difference is 0, 0, then exactly 2 c2 from the third sample on;
+    a first-order lag of time constant tau over steps h then gives, after the j-th step (j >= 2),
+    2 c2 (1 - (1 - alpha)^(j - 1)) with alpha = 1 - exp(-h / tau). The torques use that value."""
+    h, tau, c2, length = 0.001, 0.05, -0.8, 0.28
+    times = np.arange(0, 0.2 + h / 2, h)
+    rows = drive(new_slave(), lambda t: 0.05 + c2 * t**2, lambda t: length, times, {"acceleration_filter": tau})
+    alpha = 1 - math.exp(-h / tau)
+    assert rows[0]["theta_ddot"] == 0 and rows[1]["theta_ddot"] == 0
+    for j in range(2, len(times)):
+        assert rows[j]["theta_ddot"] == pytest.approx(2 * c2 * (1 - (1 - alpha) ** (j - 1)), rel=1e-7), j
+    last = rows[-1]
+    m, g = 1.5, 9.81
+    assert last["tau_required"] == pytest.approx(
+        m * (g * length * math.sin(last["theta"]) - length**2 * last["theta_ddot"]), rel=1e-9)
+
+
 def test_crossing_theta_pi_is_not_a_jump(new_slave: Callable[..., Slave]) -> None:
     """The hip swinging through straight below the ankle (theta = pi): theta stays in (-pi, pi],
     theta_dot is the constant rate, not a 2 pi / h spike."""
@@ -382,6 +399,7 @@ def test_parameter_defaults_come_from_the_default_robot(tmp_path: Path, robot_pa
     ("g", -9.81, "g = -9.81 m/s2 is infeasible: must be > 0"),
     ("x_toe", -0.01, "x_toe = -0.01 m is infeasible: must be >= 0"),
     ("x_heel", -0.02, "x_heel = -0.02 m is infeasible: must be >= 0"),
+    ("acceleration_filter", -0.1, "acceleration_filter = -0.1 s is infeasible: must be >= 0 (0: off)"),
 ])
 def test_infeasible_parameter_is_an_error(new_slave: Callable[..., Slave], name: str, value: float, text: str) -> None:
     s = new_slave()

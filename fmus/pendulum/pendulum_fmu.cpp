@@ -40,6 +40,8 @@ class PendulumModel : public Model {
     t.parameter("g", param_.g).unit("m/s2").description("gravitational acceleration");
     t.parameter("x_toe", param_.x_toe).unit("m").description("sole reach ahead of the ankle (robot.foot.toe)");
     t.parameter("x_heel", param_.x_heel).unit("m").description("sole reach behind the ankle (robot.foot.heel)");
+    t.parameter("acceleration_filter", param_.acceleration_filter).unit("s")
+        .description("time constant of a first-order low-pass on theta_ddot (0: off)");
 
     const auto out = [&](const char* name, auto& field, const char* unit, const char* what) {
       t.output(name, field).unit(unit).depends_on({}).description(what);

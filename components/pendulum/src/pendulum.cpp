@@ -40,6 +40,9 @@ std::vector<std::string> parameter_errors(const Parameters& p) {
   if (!(p.g > 0) || !std::isfinite(p.g)) errors.push_back(describe("g", p.g, "m/s2", "must be > 0"));
   if (!(p.x_toe >= 0) || !std::isfinite(p.x_toe)) errors.push_back(describe("x_toe", p.x_toe, "m", "must be >= 0"));
   if (!(p.x_heel >= 0) || !std::isfinite(p.x_heel)) errors.push_back(describe("x_heel", p.x_heel, "m", "must be >= 0"));
+  if (!(p.acceleration_filter >= 0) || !std::isfinite(p.acceleration_filter)) {
+    errors.push_back(describe("acceleration_filter", p.acceleration_filter, "s", "must be >= 0 (0: off)"));
+  }
   if (errors.empty() && !(p.x_toe + p.x_heel > 0)) {
     errors.push_back(describe("x_toe + x_heel", p.x_toe + p.x_heel, "m", "must be > 0 (the sole needs a length)"));
   }
@@ -82,6 +85,7 @@ void SagittalPendulum::reset(double x, double z) {
   theta_ = theta_unwrapped_ = std::atan2(x, z);
   length_ = std::sqrt(x * x + z * z);
   history_.reset({theta_unwrapped_, length_});
+  theta_ddot_ = {0.0};  // at rest
   update();
 }
 
@@ -92,6 +96,7 @@ void SagittalPendulum::step(double x, double z, double h) {
   // is not a jump of 2 pi.
   theta_unwrapped_ += std::remainder(theta_ - theta_unwrapped_, kTwoPi);
   history_.push({theta_unwrapped_, length_}, h);
+  low_pass(theta_ddot_, {history_.second()[0]}, h, p_.acceleration_filter);
   update();
 }
 
@@ -102,7 +107,7 @@ void SagittalPendulum::update() {
   s.L = length_;
   s.theta_dot = first[0];
   s.L_dot = first[1];
-  s.theta_ddot = history_.second()[0];
+  s.theta_ddot = theta_ddot_[0];
   out_ = evaluate(p_, s);
 }
 

@@ -122,13 +122,7 @@ void VirtualRobot::step(const Inputs& in, double h) {
   }
   place();
   history_.push(positions_, h);
-  const Positions raw = history_.second();
-  if (params_.acceleration_filter > 0) {  // exact first-order lag over the step: a_f += (1 - e^(-h/tau)) (a - a_f)
-    const double alpha = -std::expm1(-h / params_.acceleration_filter);
-    for (int i = 0; i < 3 * kBodies; ++i) acceleration_[i] += alpha * (raw[i] - acceleration_[i]);
-  } else {
-    acceleration_ = raw;
-  }
+  pendulum::low_pass(acceleration_, history_.second(), h, params_.acceleration_filter);
   evaluate(in);
 }
 

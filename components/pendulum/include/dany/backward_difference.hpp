@@ -10,6 +10,8 @@
 #pragma once
 
 #include <array>
+#include <cmath>
+#include <cstddef>
 #include <stdexcept>
 
 namespace dany::pendulum {
@@ -86,5 +88,18 @@ class BackwardDifferences {
   std::array<double, kSamples> w1_{}, w2_{};   // weights of y_[i] for the first and second derivative
   int n_ = 0;
 };
+
+// Exact first-order low-pass over a step h: filtered += (1 - e^(-h/tau)) (raw - filtered).
+// tau <= 0 passes raw through. Used on differentiated accelerations (virtual robot, pendulum):
+// the servo model's joint speeds jump, and second differences of that are impulses.
+template <std::size_t N>
+void low_pass(std::array<double, N>& filtered, const std::array<double, N>& raw, double h, double tau) {
+  if (!(tau > 0)) {
+    filtered = raw;
+    return;
+  }
+  const double alpha = -std::expm1(-h / tau);
+  for (std::size_t i = 0; i < N; ++i) filtered[i] += alpha * (raw[i] - filtered[i]);
+}
 
 }  // namespace dany::pendulum

@@ -11,6 +11,8 @@
 //   edges: the sole reaches x_toe ahead of and x_heel behind the ankle (both >= 0).
 #pragma once
 
+#include <array>
+
 #include "dany/backward_difference.hpp"
 
 #include <string>
@@ -23,6 +25,7 @@ struct Parameters {
   double g = 9.81;   // gravity [m/s^2]
   double x_toe = 0;  // sole reach ahead of the ankle [m]
   double x_heel = 0; // sole reach behind the ankle [m]
+  double acceleration_filter = 0;  // time constant of a first-order low-pass on theta_ddot, 0: off [s]
 };
 
 // One message per infeasible parameter, naming it and its limit; empty if all are feasible.
@@ -86,6 +89,7 @@ class SagittalPendulum {
   BackwardDifferences<2> history_;  // (unwrapped theta, L)
   double theta_ = 0, length_ = 0;  // the newest sample
   double theta_unwrapped_ = 0;
+  std::array<double, 1> theta_ddot_{};  // low-passed when acceleration_filter > 0
   Outputs out_;
 };
 
