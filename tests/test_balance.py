@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 
 from orchestrator.result_table import ResultTable
+from tests.conftest import ROOT
 from tests.cosim_helpers import dany
 
 INSIDE = "time the ZMP is inside the support polygon"
@@ -52,3 +53,15 @@ def test_the_same_controller_balances_the_nn_plant(tmp_path: Path) -> None:
     ref, zmp = table.columns["gait.zmp_ref.y"], table.columns["zmp_plant.zmp"]
     assert float(np.corrcoef(ref, zmp)[0, 1]) > 0.9  # the NN plant's ZMP follows the reference
     assert np.sign(table.columns["fuzzy.M"][table.columns["gait.phase"] == 1]).mean() < -0.5  # left support: M < 0
+
+
+def test_a_stop_time_off_the_nn_plants_grid_is_refused_at_load(tmp_path: Path) -> None:
+    # The NN plant declares a fixed communication step (it was trained at 20 ms), so the master
+    # refuses a run whose last step would have to be shorter, before any FMU is stepped.
+    text = (ROOT / "scenarios" / "balance_nn.toml").read_text()
+    scenario = tmp_path / "off_grid.toml"
+    scenario.write_text(re.sub(r"(?m)^stop = 12\.0.*$", "stop = 12.01", text).replace('"../', f'"{ROOT}/'))
+    result = dany("run", scenario, "-o", tmp_path)
+    assert result.returncode == 2
+    assert result.stderr == (f"error: {scenario}: fmus.zmp_plant.decimation: the 12010 steps are not a multiple of "
+                             "20, and the FMU cannot take a shorter last step\n")

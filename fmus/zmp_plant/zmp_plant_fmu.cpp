@@ -33,6 +33,7 @@ class ZmpPlantModel : public Model {
     t.parameter("M_init", M_init_).unit("rad").description("initial delay states M(k-1) = M(k-2)");
     t.parameter("zmp_init", zmp_init_).unit("m").description("initial delay state zmp(k-1), the output at the start");
     t.default_experiment({0, 10, 0.02, 0});
+    t.fixed_communication_step();  // a sampled-data model: one constant step, the trained sample time or a multiple
   }
 
   Status initialize(Logger& log) override {

@@ -217,7 +217,7 @@ std::string model_description_xml(const ModelInfo& info, const VariableTable& ta
     << "  numberOfEventIndicators=\"0\">\n"
     << "  <CoSimulation\n"
     << "    modelIdentifier=\"" << escape(info.model_identifier) << "\"\n"
-    << "    canHandleVariableCommunicationStepSize=\"true\"\n"
+    << "    canHandleVariableCommunicationStepSize=\"" << (table.variable_steps() ? "true" : "false") << "\"\n"
     << "    canInterpolateInputs=\"false\"\n"
     << "    maxOutputDerivativeOrder=\"0\"\n"
     << "    canRunAsynchronuously=\"false\"\n"

@@ -128,6 +128,10 @@ class VariableTable {
   template <class T> VariableRef local(std::string name, T& field) { return add(std::move(name), field, Causality::Local); }
 
   void default_experiment(const DefaultExperiment& e) { experiment_ = e; }
+  // The model needs one constant communication step (canHandleVariableCommunicationStepSize =
+  // false), e.g. a sampled-data model trained at a fixed sample time.
+  void fixed_communication_step() { variable_steps_ = false; }
+  bool variable_steps() const { return variable_steps_; }
 
   const std::deque<Variable>& variables() const { return vars_; }
   const std::optional<DefaultExperiment>& experiment() const { return experiment_; }
@@ -149,6 +153,7 @@ class VariableTable {
 
   std::deque<Variable> vars_;  // a deque: a VariableRef stays valid while more are declared
   std::optional<DefaultExperiment> experiment_;
+  bool variable_steps_ = true;
 };
 
 class Model {
