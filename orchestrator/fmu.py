@@ -344,10 +344,12 @@ class Slave:
         self._fail(status, f"{function}{target}{where}")
 
     def _fail(self, status: int, call: str) -> None:
-        for message in self._errors[:-1]:
+        # The first error of the call is the cause (e.g. "bad.fcl:31: expected …"); later ones
+        # are usually the FMU's summary of it, shown as log lines.
+        for message in self._errors[1:]:
             if self.on_log is not None:
                 self.on_log(self.name, ERROR, "", message)
-        message = self._errors[-1] if self._errors else self.last_message(status)
+        message = self._errors[0] if self._errors else self.last_message(status)
         self._errors.clear()
         name = STATUS_NAMES[status] if 0 <= status < len(STATUS_NAMES) else f"status {status}"
         raise SimulationError(f"FMU '{self.name}' returned {name} from {call}: {message}")

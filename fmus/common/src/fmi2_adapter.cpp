@@ -205,7 +205,7 @@ class Instance final : public Logger {
   fmi2Status exit_initialization() {
     const Status s = model_.model->initialize(*this);
     if (s == Status::Error || s == Status::Discard || s == Status::Terminate) {
-      return fail("fmi2ExitInitializationMode: the model rejected its parameters or inputs (see the messages above)");
+      return fail("fmi2ExitInitializationMode: the model rejected its parameters or inputs (the model logged why)");
     }
     state_ = StepComplete;
     dirty_ = true;
@@ -240,7 +240,7 @@ class Instance final : public Logger {
       case Status::Error:
         break;
     }
-    return fail(cat("fmi2DoStep: the model failed in the step from t = ", t, " (see the messages above)"));
+    return fail(cat("fmi2DoStep: the model failed in the step from t = ", t, " (the model logged why)"));
   }
 
   // --- FMU state -------------------------------------------------------------------------
