@@ -292,6 +292,7 @@ class Master:
         every = max(1, ticks // 200)
         results, gathers = self.results, self._gathers
         next_row = results.next_row if results is not None else None
+        record_every = self.system.scenario.record_every
         k = 0
         t = start
         try:
@@ -329,7 +330,7 @@ class Master:
                             fmu.publish()
                 if ended is not None:
                     return k, ended[0].name, self._end_early(ended[1])
-                if next_row is not None:
+                if next_row is not None and ((k + 1) % record_every == 0 or k + 1 == ticks):
                     row = next_row()
                     row[0] = start + (k + 1) / rate if rate else start + (k + 1) * step
                     for cols, array, sel in gathers:

@@ -74,6 +74,7 @@ class Scenario:
     inputs: list[ConstantInput | TableInput] = field(default_factory=list)
     record: tuple[str, ...] | None = None  # glob patterns; None: every output
     reports: list[ReportSpec] = field(default_factory=list)
+    record_every: int = 1  # record every n-th communication point (record.interval / simulation.step)
 
     def error(self, key: str, message: str) -> DanyError:
         return DanyError(f"{self.path}: {key}: {message}")
@@ -178,12 +179,13 @@ def load_scenario(path: str | Path) -> Scenario:
     fmus = {name: _fmu(name, spec, base, path) for name, spec in fmus_table.items()}
     connections = [_connection(i, c, path) for i, c in enumerate(_array(root, "connections", path))]
     inputs = [_input(i, c, base, path) for i, c in enumerate(_array(root, "inputs", path))]
-    record = _record(root.get("record", dict, None), path)
+    record, interval = _record(root.get("record", dict, None), path)
+    record_every = _record_every(interval, simulation, path)
     reports = [_report(i, r, path) for i, r in enumerate(_array(root, "report", path))]
 
     if simulation.order is not None:
         _check_order(simulation, fmus, path)
-    return Scenario(path, simulation, fmus, connections, inputs, record, reports)
+    return Scenario(path, simulation, fmus, connections, inputs, record, reports, record_every)
 
 
 def _array(root: _Table, name: str, path: Path) -> list[Any]:
@@ -289,18 +291,30 @@ def _input(i: int, data: Any, base: Path, path: Path) -> ConstantInput | TableIn
     return TableInput(csv, dict(columns), t.key)
 
 
-def _record(data: Any, path: Path) -> tuple[str, ...] | None:
+def _record(data: Any, path: Path) -> tuple[tuple[str, ...] | None, float | None]:
     if data is None:
-        return None
+        return None, None
     t = _Table(data, "record", path)
     signals = t.get("signals", list, None)
+    interval = t.get("interval", float, None)
     t.done()
     if signals is None:
-        return None
+        return None, interval
     for i, pattern in enumerate(signals):
         if not isinstance(pattern, str):
             raise t.error(f"record.signals[{i}]", f"expected a string pattern, got {_describe(pattern)}")
-    return tuple(signals)
+    return tuple(signals), interval
+
+
+def _record_every(interval: float | None, simulation: Simulation, path: Path) -> int:
+    """record.interval as a whole number of communication steps."""
+    if interval is None:
+        return 1
+    n = interval / simulation.step
+    if interval <= 0 or abs(n - round(n)) > 1e-9 * max(1.0, n):
+        raise DanyError(f"{path}: record.interval: must be a positive whole multiple of simulation.step "
+                        f"({simulation.step:g} s), got {interval:g}")
+    return round(n)
 
 
 def _report(i: int, data: Any, path: Path) -> ReportSpec:

@@ -522,3 +522,40 @@ def test_log_messages_are_told_apart_by_fmu(tmp_path: Path, capsys: pytest.Captu
 
     r = simulate_fmu(str(TEST_FMU_DIR / "stopper.fmu"), stop_time=1.0, output_interval=0.1)
     assert r["time"][-1] == pytest.approx(0.5)
+
+
+def test_record_interval_keeps_every_nth_point_and_the_last(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    path = write_scenario(tmp_path, """
+        [simulation]
+        stop = 1.0
+        step = 0.1
+        [fmus.integ]
+        path = "@TEST_FMUS@/integrator.fmu"
+        [[inputs]]
+        to = "integ.u"
+        value = 1.0
+        [record]
+        signals = ["integ.x"]
+        interval = 0.3
+        """)
+    run = run_scenario(path, capsys=capsys)
+    assert run.code == 0, run.stderr
+    r = run.result()
+    assert r.time == pytest.approx([0.0, 0.3, 0.6, 0.9, 1.0])  # t0, every 3rd step, and the stop time
+    assert r["integ.x"] == pytest.approx([0.0, 0.3, 0.6, 0.9, 1.0])  # x = t for u = 1
+
+
+def test_record_interval_must_be_a_multiple_of_the_step(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    path = write_scenario(tmp_path, """
+        [simulation]
+        stop = 1.0
+        step = 0.1
+        [fmus.integ]
+        path = "@TEST_FMUS@/integrator.fmu"
+        [record]
+        interval = 0.25
+        """)
+    run = run_scenario(path, capsys=capsys)
+    assert run.code == 2
+    assert run.stderr.endswith("record.interval: must be a positive whole multiple of simulation.step (0.1 s), "
+                               "got 0.25\n")
