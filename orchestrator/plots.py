@@ -5,6 +5,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -22,6 +23,13 @@ def _pyplot():  # noqa: ANN202 (matplotlib has no stable type for the module)
     import matplotlib.pyplot as plt
 
     return plt
+
+
+def _save(fig: Any, out: Path, rect: tuple[float, float, float, float] = (0, 0, 1, 1)) -> None:
+    """Lay out, write and release a figure (every plot of this module ends so)."""
+    fig.tight_layout(rect=rect)
+    fig.savefig(out, dpi=110)
+    _pyplot().close(fig)
 
 
 def plot_result(csv_path: Path, out_dir: Path) -> list[Path]:
@@ -64,9 +72,7 @@ def plot_stick_figure(table: ResultTable, out: Path, instants: int = 5) -> bool:
     handles, labels = axes[0, 0].get_legend_handles_labels()
     fig.legend(handles, labels, loc="lower center", ncol=3, frameon=False)
     fig.suptitle(f"{table.path.name}: stick figure")
-    fig.tight_layout(rect=(0, 0.04, 1, 0.97))
-    fig.savefig(out, dpi=110)
-    plt.close(fig)
+    _save(fig, out, rect=(0, 0.04, 1, 0.97))
     return True
 
 
@@ -103,9 +109,7 @@ def plot_joint_angles(table: ResultTable, out: Path) -> bool:
     axes[0].legend(loc="upper right", ncol=4, fontsize=8)
     axes[-1].set_xlabel("time [s]")
     fig.suptitle(f"{table.path.name}: joint angles")
-    fig.tight_layout()
-    fig.savefig(out, dpi=110)
-    plt.close(fig)
+    _save(fig, out)
     return True
 
 
@@ -132,9 +136,7 @@ def plot_foot_trajectories(table: ResultTable, out: Path) -> bool:
     ax.grid(alpha=0.3)
     ax.legend(loc="upper left", ncol=4, fontsize=8)
     ax.set_title(f"{table.path.name}: foot trajectories, side view")
-    fig.tight_layout()
-    fig.savefig(out, dpi=110)
-    plt.close(fig)
+    _save(fig, out)
     return True
 
 
@@ -164,9 +166,7 @@ def plot_ankle_torque(table: ResultTable, out: Path) -> bool:
     ax.grid(alpha=0.3)
     ax.legend(loc="upper right", ncol=3, fontsize=8)
     ax.set_title(f"{table.path.name}: sagittal ankle torque (inverted pendulum)")
-    fig.tight_layout()
-    fig.savefig(out, dpi=110)
-    plt.close(fig)
+    _save(fig, out)
     return True
 
 
@@ -238,7 +238,5 @@ def plot_zmp(table: ResultTable, out: Path) -> bool:
     top.set_ylabel("world y [m]")
     top.set_title("top view: ZMP path and the support polygons' bounds")
     top.grid(alpha=0.3)
-    fig.tight_layout()
-    fig.savefig(out, dpi=110)
-    plt.close(fig)
+    _save(fig, out)
     return True

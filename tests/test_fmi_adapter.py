@@ -14,7 +14,7 @@ from typing import Any
 
 import numpy as np
 import pytest
-from fmpy import extract, read_model_description
+from fmpy import read_model_description
 from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import (
     FMU2Slave,
@@ -33,6 +33,7 @@ from fmpy.fmi2 import (
 )
 
 from tests.conftest import FMU_DIR
+from tests.fmu_fixtures import unzip_fmu
 from tests.reference import dh_numpy
 
 KINEMATICS = FMU_DIR / "kinematics.fmu"
@@ -97,9 +98,7 @@ def status_of(call: Callable[..., Any], *args: Any) -> int:
 
 @pytest.fixture(scope="module")
 def unzipped(tmp_path_factory: pytest.TempPathFactory) -> str:
-    if not KINEMATICS.exists():
-        pytest.fail(f"{KINEMATICS} is missing: run `make build` first")
-    return extract(str(KINEMATICS), unzipdir=str(tmp_path_factory.mktemp("kinematics")))
+    return unzip_fmu(KINEMATICS, tmp_path_factory)
 
 
 @pytest.fixture(scope="module")
