@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import signal
 import sys
 from collections.abc import Sequence
 from pathlib import Path
@@ -53,6 +54,22 @@ def _parser() -> argparse.ArgumentParser:
                          help="the GIF to write (default: next to the CSV, <name>.gif)")
     animate.add_argument("--fps", type=float, default=20.0, help="frames per second (default 20)")
     animate.add_argument("--speed", type=float, default=1.0, help="playback speed, 2 = twice real time (default 1)")
+    node = commands.add_parser("node", help="run one FMU as a real-time LCM node", description=(
+        "Run the FMU of a map file (docs/lcm.md) as an LCM process: subscribed messages feed its inputs, "
+        "its outputs are published as typed messages, heartbeats on HEARTBEAT_<name>."))
+    node.add_argument("map", type=Path, metavar="MAP.toml")
+    node.add_argument("--url", default=None, help="LCM URL (default: $LCM_DEFAULT_URL, else LCM's default)")
+    node.add_argument("--name", default=None, help="node name (default: the map file's node.name)")
+    node.add_argument("--set", action="append", default=[], metavar="FMU.VAR=VALUE",
+                      help="set a parameter or start value, over the map file's (repeatable)")
+    node.add_argument("--stats", type=Path, default=None, metavar="FILE.json",
+                      help="write timing statistics (step time, wake-up jitter, CPU share) at exit")
+
+    launch = commands.add_parser("launch", help="start and supervise a set of LCM nodes", description=(
+        "Start the nodes of a launch file (docs/launch.md) as supervised processes and show their status."))
+    from orchestrator.lcm.launch import add_arguments  # argparse only; lcm is imported when it runs
+
+    add_arguments(launch)
     return parser
 
 
@@ -65,6 +82,12 @@ def main(argv: Sequence[str] | None = None) -> int:
             return _info(args)
         if args.command == "animate":
             return _animate(args)
+        if args.command == "node":
+            return _node(args)
+        if args.command == "launch":
+            from orchestrator.lcm.launch import main as launch_main
+
+            return launch_main(args)
         return _plot(args)
     except DanyError as e:
         print(f"error: {e}", file=sys.stderr)
@@ -75,6 +98,17 @@ def main(argv: Sequence[str] | None = None) -> int:
     except BrokenPipeError:  # e.g. `dany info X.fmu | head`
         sys.stdout = open(os.devnull, "w")  # noqa: SIM115 (keeps the interpreter from failing at exit)
         return 0
+
+
+def _node(args: argparse.Namespace) -> int:
+    # A SIGTERM while the node is still importing (a launcher stopping it at once) is a clean stop
+    # too; the node installs its own handlers as soon as it runs.
+    signal.signal(signal.SIGTERM, signal.default_int_handler)
+    try:
+        from orchestrator.lcm.node import run_node
+    except KeyboardInterrupt:
+        return 0
+    return run_node(args.map, args.url, args.set, args.name, args.stats)
 
 
 def _info(args: argparse.Namespace) -> int:

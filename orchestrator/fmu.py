@@ -215,8 +215,11 @@ class Slave:
         names = (c_char_p * len(wanted))(*[n.encode() for n in wanted])
         self.check(self._dll.fmi2SetDebugLogging(self.component, 1, len(wanted), names), "fmi2SetDebugLogging")
 
-    def setup_experiment(self, start: float, stop: float) -> None:
-        self.check(self._dll.fmi2SetupExperiment(self.component, 0, 0.0, start, 1, stop), "fmi2SetupExperiment")
+    def setup_experiment(self, start: float, stop: float | None) -> None:
+        """stop None: no stop time (an LCM node runs until it is stopped)."""
+        defined = stop is not None
+        self.check(self._dll.fmi2SetupExperiment(self.component, 0, 0.0, start, int(defined),
+                                                 stop if defined else 0.0), "fmi2SetupExperiment")
 
     def enter_initialization_mode(self) -> None:
         self.check(self._dll.fmi2EnterInitializationMode(self.component), "fmi2EnterInitializationMode")

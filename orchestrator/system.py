@@ -16,7 +16,16 @@ from orchestrator.fmu import KINDS, kind_of, parse_value, read_model, settable, 
 from orchestrator.inputs import CsvTable, load_csv_table
 from orchestrator.report import ResolvedReport
 from orchestrator.report import resolve as resolve_reports
-from orchestrator.scenario import Connection, ConstantInput, FmuSpec, Scenario, TableInput, quote_key, suggestion
+from orchestrator.scenario import (
+    Connection,
+    ConstantInput,
+    FmuSpec,
+    Scenario,
+    Simulation,
+    TableInput,
+    quote_key,
+    suggestion,
+)
 
 Value = float | int | bool | str
 ErrorFactory = Callable[[str, str], DanyError]
@@ -83,6 +92,19 @@ def build_system(scenario: Scenario, overrides: Iterable[str] = ()) -> System:
     """Resolve and check a scenario; `overrides` are command-line 'fmu.var=value' settings that
     take precedence over the scenario's values. Raises DanyError with a one-line message."""
     return _Builder(scenario).build(list(overrides))
+
+
+def resolve_fmu(path: Path, spec: FmuSpec, overrides: Iterable[str] = ()) -> FmuPlan:
+    """One FMU outside a scenario (an LCM node's): its model description and start values from the
+    robot file, the parameters and the 'fmu.var=value' overrides, by the same rules as a
+    scenario's FMUs. Errors name `path` and the spec's key."""
+    scenario = Scenario(path, Simulation(0.0, 1.0, 1.0, "gauss-seidel", None), {spec.name: spec})
+    builder = _Builder(scenario)
+    plan = builder.fmus[spec.name] = builder._load_fmu(spec)
+    builder._parameters(plan)
+    for text in overrides:
+        builder._override(text, [])
+    return plan
 
 
 class _Builder:

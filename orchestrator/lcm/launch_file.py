@@ -1,0 +1,127 @@
+"""Load a launch file (TOML, docs/launch.md): the LCM nodes `dany launch` starts and supervises.
+
+No `lcm` import here: the file is checked before anything is opened or started."""
+
+from __future__ import annotations
+
+import tomllib
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from orchestrator.errors import DanyError
+from orchestrator.scenario import FMU_NAME, _describe, _Table, suggestion
+
+POLICIES = ("restart", "stop")
+DEFAULT_URL = "udpm://239.255.76.67:7667?ttl=0"  # LCM's own default, loopback only
+
+
+@dataclass(frozen=True)
+class NodeSpec:
+    name: str
+    map: Path  # the node's map file (relative paths resolved against the launch file's folder)
+    on_exit: str  # "restart" or "stop"
+    max_restarts: int
+    set: tuple[str, ...]  # "FMU.VAR=VALUE" overrides, passed as --set
+    key: str  # where it is in the launch file: "node[i]"
+
+
+@dataclass(frozen=True)
+class Launch:
+    path: Path
+    url: str | None  # [launch] url, None when not given
+    status_interval: float  # s between periodic status lines; 0: only on changes
+    start_timeout: float  # s a node may take from its start to its first heartbeat
+    stop_timeout: float  # s a node may take to exit after SIGTERM before it is killed
+    nodes: tuple[NodeSpec, ...]  # in start order
+
+    def names(self) -> list[str]:
+        return [n.name for n in self.nodes]
+
+    def select(self, only: list[str]) -> tuple[NodeSpec, ...]:
+        """The nodes named in `only`, in the file's order. DanyError for an unknown name."""
+        for name in only:
+            if name not in self.names():
+                raise DanyError(f"--only: no node '{name}' in {self.path}{suggestion(name, self.names())} "
+                                f"(nodes: {', '.join(self.names())})")
+        return tuple(n for n in self.nodes if n.name in only)
+
+
+def load_launch(path: str | Path) -> Launch:
+    """Read and check a launch file. Raises DanyError with a one-line message."""
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise DanyError(f"launch file not found: {path}") from None
+    except (OSError, UnicodeDecodeError) as e:
+        raise DanyError(f"{path}: cannot read: {e}") from None
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as e:
+        raise DanyError(f"{path}: invalid TOML: {e}") from None
+
+    root = _Table(data, "", path)
+    settings = _Table(root.get("launch", dict, {}), "launch", path)
+    nodes = root.get("node", list, [])
+    root.done()
+    url = settings.get("url", str, None)
+    status_interval = _non_negative(settings, "status_interval", 1.0)
+    start_timeout = _positive(settings, "start_timeout", 20.0)
+    stop_timeout = _positive(settings, "stop_timeout", 5.0)
+    settings.done()
+    if url is not None and "://" not in url:
+        raise settings.error("launch.url", f"expected an LCM URL like '{DEFAULT_URL}', got '{url}'")
+
+    if not nodes:
+        raise root.error("node", "no nodes: add a [[node]] table with a name and a map")
+    specs: list[NodeSpec] = []
+    for i, item in enumerate(nodes):
+        spec = _node(i, item, path)
+        for other in specs:
+            if other.name == spec.name:
+                raise root.error(f"{spec.key}.name", f"node '{spec.name}' is already defined in {other.key}")
+        specs.append(spec)
+    return Launch(path, url, status_interval, start_timeout, stop_timeout, tuple(specs))
+
+
+def _positive(t: _Table, name: str, default: float) -> float:
+    value = t.get(name, float, default)
+    if value <= 0:
+        raise t.error(t.where(name), f"must be a positive number of seconds, got {value:g}")
+    return value
+
+
+def _non_negative(t: _Table, name: str, default: float) -> float:
+    value = t.get(name, float, default)
+    if value < 0:
+        raise t.error(t.where(name), f"must be 0 (only on changes) or a positive number of seconds, got {value:g}")
+    return value
+
+
+def _node(i: int, data: Any, path: Path) -> NodeSpec:
+    key = f"node[{i}]"
+    if not isinstance(data, dict):
+        raise DanyError(f"{path}: {key}: expected a table ([[node]]), got {_describe(data)}")
+    t = _Table(data, key, path)
+    name = t.get("name", str)
+    map_path = path.parent / t.get("map", str)
+    on_exit = t.get("on_exit", str, "stop")
+    max_restarts = t.get("max_restarts", int, 3)
+    overrides = t.get("set", list, [])
+    t.done()
+    # The name is part of the channel HEARTBEAT_<name> and of the file <name>.json
+    if not FMU_NAME.fullmatch(name):
+        raise t.error(f"{key}.name", f"expected letters, digits, '_' or '-' (a channel and file name), got '{name}'")
+    if not map_path.is_file():
+        raise t.error(f"{key}.map", f"map file not found: {map_path}")
+    if on_exit not in POLICIES:
+        raise t.error(f"{key}.on_exit", f"unknown policy '{on_exit}'{suggestion(on_exit, POLICIES)} "
+                                        f"(expected one of: {', '.join(POLICIES)})")
+    if max_restarts < 0:
+        raise t.error(f"{key}.max_restarts", f"must be 0 or more, got {max_restarts}")
+    for j, item in enumerate(overrides):
+        variable, eq, _ = item.partition("=") if isinstance(item, str) else ("", "", "")
+        if not eq or "." not in variable.strip(".") or not variable.strip():
+            raise t.error(f"{key}.set[{j}]", f"expected 'FMU.VAR=VALUE', got {_describe(item)}")
+    return NodeSpec(name, map_path, on_exit, max_restarts, tuple(overrides), key)

@@ -1,0 +1,372 @@
+"""Load and check a node map file (docs/lcm.md): one FMU, how it is clocked, which message
+fields feed its inputs and which of its outputs fill the messages it publishes.
+
+The FMU section has the keys of a scenario's [fmus.NAME] table and is resolved by the same code
+(robot file, parameters, --set). Every mapping is checked against the FMU's model description
+and the generated message type: names, FMI base type against LCM field type, units."""
+
+from __future__ import annotations
+
+import math
+import re
+import tomllib
+from collections.abc import Iterable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from fmpy.model_description import ModelVariable
+
+from orchestrator.errors import DanyError
+from orchestrator.fmu import kind_of, unit_of
+from orchestrator.lcm.types import Field, MessageType, message_type
+from orchestrator.scenario import FmuSpec, _Table, quote_key, suggestion
+from orchestrator.system import FmuPlan, resolve_fmu
+
+RESERVED = ("utime", "seq", "source_utime")  # filled by the node itself
+CHANNEL = re.compile(r"[A-Za-z0-9_.\-/]+")
+ON_STALE = ("hold", "stop")
+
+
+@dataclass(frozen=True)
+class Element:
+    """One scalar of a message: a field, or one element of an array field."""
+
+    field: Field
+    index: int | None
+
+    @property
+    def name(self) -> str:
+        return self.field.name if self.index is None else f"{self.field.name}[{self.index}]"
+
+
+@dataclass(frozen=True)
+class Binding:
+    """One FMU variable <-> one message element."""
+
+    var: ModelVariable
+    element: Element
+    key: str
+    negate: bool = False  # a Boolean published as its negation ("!lift_off")
+
+
+@dataclass
+class Subscription:
+    channel: str
+    type: MessageType
+    bindings: list[Binding]
+    max_age: float | None  # s; None: never stale
+    init: bool  # wait for a first message before leaving initialization mode
+    on_stale: str  # "hold" (keep stepping on the last value) or "stop" (pause until fresh data)
+    key: str
+
+
+@dataclass
+class Publication:
+    channel: str
+    type: MessageType
+    bindings: list[Binding]
+    constants: dict[str, Any]  # field -> value, set once
+    every: int  # publish every n-th step
+    source: str | None  # channel whose source_utime is passed on; None: the trigger's, else the step's own time
+    key: str
+
+
+@dataclass
+class NodeMap:
+    path: Path
+    name: str
+    period: float  # s: the wall-clock period, or the FMU step per trigger message
+    trigger: str | None  # channel: one step per message on it; None: periodic
+    startup_timeout: float
+    late_tolerance: float  # s: a step may start this late and still be on time (docs/lcm.md)
+    phase: float  # where in the period the ticks fall, as a fraction (periodic nodes share one clock grid)
+    plan: FmuPlan
+    subscriptions: list[Subscription] = field(default_factory=list)
+    publications: list[Publication] = field(default_factory=list)
+
+    @property
+    def rate(self) -> float:
+        return 1.0 / self.period
+
+
+def load_map(path: str | Path, overrides: Iterable[str] = (), name: str | None = None) -> NodeMap:
+    """Read and check a map file. Raises DanyError with one line naming the file and the key."""
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise DanyError(f"map file not found: {path}") from None
+    except (OSError, UnicodeDecodeError) as e:
+        raise DanyError(f"{path}: cannot read: {e}") from None
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as e:
+        raise DanyError(f"{path}: invalid TOML: {e}") from None
+    return _Loader(path, data).load(list(overrides), name)
+
+
+class _Loader:
+    def __init__(self, path: Path, data: dict[str, Any]) -> None:
+        self.path, self.data = path, data
+        self.driven: dict[str, str] = {}  # FMU input -> the key that drives it
+
+    def error(self, key: str, message: str) -> DanyError:
+        return DanyError(f"{self.path}: {key}: {message}")
+
+    def load(self, overrides: list[str], name: str | None) -> NodeMap:
+        root = _Table(self.data, "", self.path)
+        root.known = ["node", "fmu", "subscribe", "publish"]
+        root.done()
+        node = _Table(root.get("node", dict), "node", self.path)
+        node_name = node.get("name", str, self.path.stem)
+        period = node.get("period", float, None)
+        trigger = node.get("trigger", str, None)
+        startup_timeout = node.get("startup_timeout", float, 10.0)
+        late = node.get("late_tolerance", float, None)
+        phase = node.get("phase", float, 0.0)
+        node.done()
+        name = name or node_name
+        if not re.fullmatch(r"[A-Za-z0-9_\-]+", name):
+            raise self.error("node.name", f"a node name is letters, digits, '_' or '-', got '{name}'")
+        if period is None:
+            raise self.error("node.period", "required key is missing (the wall-clock period, or with trigger "
+                                            "the FMU step per message)")
+        if not (math.isfinite(period) and period > 0):
+            raise self.error("node.period", f"must be a positive number of seconds, got {period:g}")
+        if not (math.isfinite(startup_timeout) and startup_timeout > 0):
+            raise self.error("node.startup_timeout", f"must be positive, got {startup_timeout:g}")
+        if late is not None and not (math.isfinite(late) and 0 <= late <= period):
+            raise self.error("node.late_tolerance", f"must be between 0 and node.period ({period:g} s), got {late:g}")
+
+        if not 0 <= phase < 1:
+            raise self.error("node.phase", f"a fraction of the period in [0, 1), got {phase:g}")
+        if trigger is not None and phase:
+            raise self.error("node.phase", "only for periodic nodes (this one has a trigger)")
+        plan = self._fmu(root, name, overrides)
+        subscriptions = [self._subscription(i, s, plan) for i, s in enumerate(self._array(root, "subscribe"))]
+        channels = [s.channel for s in subscriptions]
+        for i, s in enumerate(subscriptions):
+            if s.channel in channels[:i]:
+                raise self.error(f"{s.key}.channel", f"channel '{s.channel}' is subscribed twice")
+        if trigger is not None and trigger not in channels:
+            raise self.error("node.trigger", f"'{trigger}' is not a subscribed channel"
+                                             f"{suggestion(trigger, channels)} (add a [[subscribe]] for it)")
+        publications = [self._publication(i, p, plan, channels) for i, p in enumerate(self._array(root, "publish"))]
+        if not publications:
+            raise self.error("publish", "the node publishes nothing: add a [[publish]] table")
+        late_tolerance = late if late is not None else period / 2
+        return NodeMap(self.path, name, period, trigger, startup_timeout, late_tolerance, phase, plan,
+                       subscriptions, publications)
+
+    def _array(self, root: _Table, name: str) -> list[dict[str, Any]]:
+        items = root.get(name, list, [])
+        for i, item in enumerate(items):
+            if not isinstance(item, dict):
+                raise self.error(f"{name}[{i}]", f"expected a table ([[{name}]])")
+        return items
+
+    # --- the FMU ------------------------------------------------------------------------------
+
+    def _fmu(self, root: _Table, name: str, overrides: list[str]) -> FmuPlan:
+        t = _Table(root.get("fmu", dict), "fmu", self.path)
+        fmu_path = self.path.parent / t.get("path", str)
+        robot = t.get("robot", str, None)
+        parameters = t.get("parameters", dict, {})
+        t.done()
+        for pname, value in parameters.items():
+            if not isinstance(value, int | float | bool | str):
+                raise self.error(f"fmu.parameters.{quote_key(pname)}", "expected a number, true/false or a string")
+        spec = FmuSpec(name, fmu_path, self.path.parent / robot if robot is not None else None, 1, dict(parameters),
+                       "fmu")
+        return resolve_fmu(self.path, spec, overrides)
+
+    # --- subscriptions ------------------------------------------------------------------------
+
+    def _type(self, t: _Table) -> MessageType:
+        name = t.get("type", str)
+        try:
+            return message_type(name)
+        except DanyError as e:
+            raise self.error(t.where("type"), str(e)) from None
+
+    def _channel(self, t: _Table) -> str:
+        channel = t.get("channel", str)
+        if not CHANNEL.fullmatch(channel):
+            raise self.error(t.where("channel"), f"a channel name is letters, digits and _.-/, got '{channel}'")
+        return channel
+
+    def _subscription(self, i: int, data: dict[str, Any], plan: FmuPlan) -> Subscription:
+        key = f"subscribe[{i}]"
+        t = _Table(data, key, self.path)
+        channel = self._channel(t)
+        mtype = self._type(t)
+        inputs = t.get("inputs", dict)
+        max_age = t.get("max_age", float, None)
+        init = t.get("init", bool, False)
+        on_stale = t.get("on_stale", str, "hold")
+        t.done()
+        if max_age is not None and not (math.isfinite(max_age) and max_age > 0):
+            raise self.error(f"{key}.max_age", f"must be a positive number of seconds, got {max_age:g}")
+        if on_stale not in ON_STALE:
+            raise self.error(f"{key}.on_stale", f"expected one of: {', '.join(ON_STALE)}; got '{on_stale}'")
+        bindings: list[Binding] = []
+        for var_side, field_side in inputs.items():
+            k = f"{key}.inputs.{quote_key(var_side)}"
+            if not isinstance(field_side, str):
+                raise self.error(k, "expected a message field name (a string)")
+            for var, element in self._pairs(plan, "input", var_side, field_side, mtype, k):
+                if var.name in self.driven:
+                    raise self.error(k, f"'{plan.name}.{var.name}' is already driven by {self.driven[var.name]}")
+                self.driven[var.name] = k
+                bindings.append(Binding(var, element, k))
+        return Subscription(channel, mtype, bindings, max_age, init, on_stale, key)
+
+    # --- publications -------------------------------------------------------------------------
+
+    def _publication(self, i: int, data: dict[str, Any], plan: FmuPlan, channels: list[str]) -> Publication:
+        key = f"publish[{i}]"
+        t = _Table(data, key, self.path)
+        channel = self._channel(t)
+        mtype = self._type(t)
+        fields = t.get("fields", dict)
+        constants = t.get("set", dict, {})
+        every = t.get("every", int, 1)
+        source = t.get("source", str, None)
+        t.done()
+        if every < 1:
+            raise self.error(f"{key}.every", f"must be a positive integer (publish every n-th step), got {every}")
+        if source is not None and source not in channels:
+            raise self.error(f"{key}.source", f"'{source}' is not a subscribed channel{suggestion(source, channels)}")
+        filled: dict[str, str] = {}
+        bindings: list[Binding] = []
+        for field_side, var_side in fields.items():
+            k = f"{key}.fields.{quote_key(field_side)}"
+            if not isinstance(var_side, str):
+                raise self.error(k, "expected an FMU output name (a string)")
+            negate = var_side.startswith("!")
+            var_side = var_side.removeprefix("!")
+            negated = plan.variables.get(var_side)
+            if negate and negated is not None and kind_of(negated) != "Boolean":
+                raise self.error(k, f"'!' negates a Boolean, but '{plan.name}.{var_side}' is {negated.type}")
+            for var, element in self._pairs(plan, "output", var_side, field_side, mtype, k):
+                if element.name in filled:
+                    raise self.error(k, f"field '{element.name}' is already filled by {filled[element.name]}")
+                filled[element.name] = k
+                bindings.append(Binding(var, element, k, negate))
+        values = {}
+        for fname, value in constants.items():
+            k = f"{key}.set.{quote_key(fname)}"
+            f = self._field(mtype, fname, k)
+            if any(name == fname or name.startswith(f"{fname}[") for name in filled):
+                raise self.error(k, f"field '{fname}' is also filled from the FMU")
+            values[fname] = self._constant(mtype, f, value, k)
+        return Publication(channel, mtype, bindings, values, every, source, key)
+
+    def _constant(self, mtype: MessageType, f: Field, value: Any, key: str) -> Any:
+        if isinstance(value, str) and f.kind in ("Integer", "Real"):
+            if value not in mtype.constants:
+                raise self.error(key, f"{mtype.name} has no constant '{value}'{suggestion(value, mtype.constants)}")
+            value = mtype.constants[value]
+        ok = {"Real": isinstance(value, int | float) and not isinstance(value, bool),
+              "Integer": isinstance(value, int) and not isinstance(value, bool),
+              "Boolean": isinstance(value, bool), None: f.lcm_type == "string" and isinstance(value, str)}[f.kind]
+        if not ok:
+            raise self.error(key, f"field '{f.name}' is {f.lcm_type}, got {value!r}")
+        if f.length is not None:
+            return [float(value) if f.kind == "Real" else value] * f.length
+        return float(value) if f.kind == "Real" else value
+
+    # --- variable <-> field pairs ---------------------------------------------------------------
+
+    def _field(self, mtype: MessageType, name: str, key: str) -> Field:
+        f = mtype.fields.get(name)
+        if f is None:
+            raise self.error(key, f"{mtype.name} has no field '{name}'{suggestion(name, mtype.fields)}")
+        if name in RESERVED:
+            raise self.error(key, f"field '{name}' is filled by the node itself")
+        return f
+
+    def _element(self, mtype: MessageType, text: str, key: str) -> Element:
+        """'position[3]', 'position[LEFT_KNEE]' or 'M'."""
+        m = re.fullmatch(r"([A-Za-z_]\w*)(?:\[([A-Za-z_0-9]+)\])?", text)
+        if not m:
+            raise self.error(key, f"expected a field, 'field[INDEX]' or 'field[CONSTANT]', got '{text}'")
+        f = self._field(mtype, m.group(1), key)
+        index_text = m.group(2)
+        if index_text is None:
+            if f.length is not None:
+                raise self.error(key, f"field '{f.name}' is an array of {f.length}: give an index, "
+                                      f"'{f.name}[i]' or '{f.name}[*]'")
+            return Element(f, None)
+        if f.length is None:
+            raise self.error(key, f"field '{f.name}' is not an array")
+        if index_text.isdigit():
+            index = int(index_text)
+        elif index_text in mtype.constants:
+            index = int(mtype.constants[index_text])
+        else:
+            raise self.error(key, f"{mtype.name} has no index constant '{index_text}'"
+                                  f"{suggestion(index_text, mtype.constants)}")
+        if not 0 <= index < f.length:
+            raise self.error(key, f"index {index} is outside '{f.name}' (length {f.length})")
+        return Element(f, index)
+
+    def _pairs(self, plan: FmuPlan, causality: str, var_side: str, field_side: str, mtype: MessageType,
+               key: str) -> list[tuple[ModelVariable, Element]]:
+        """Expand one mapping, with a '*' on both sides or on neither, into checked pairs."""
+        stars = var_side.count("*"), field_side.count("*")
+        if stars == (0, 0):
+            v = plan.variables.get(var_side)
+            if v is None:
+                ref = f"{plan.name}.{var_side}"
+                raise self.error(key, f"unknown variable '{ref}'"
+                                      f"{suggestion(ref, [f'{plan.name}.{n}' for n in plan.variables])}")
+            pairs = [(v, self._element(mtype, field_side, key))]
+        elif stars == (1, 1):
+            pattern = re.compile(re.escape(var_side).replace(r"\*", r"([\w.]+)"))  # a dotted name
+            matches = [(v, m.group(1)) for v in plan.variables.values()
+                       if v.causality == causality and (m := pattern.fullmatch(v.name))]
+            if not matches:
+                raise self.error(key, f"the pattern '{var_side}' matches no {causality} of FMU '{plan.name}'")
+            pairs = []
+            for v, part in matches:
+                token = part.replace(".", "_")
+                target = field_side.replace("*", token)
+                if "[" in target:  # an index constant: 'position[*]' with 'left.hip_roll' -> LEFT_HIP_ROLL
+                    head, _, index = target.partition("[")
+                    target = f"{head}[{index.upper()}"
+                try:
+                    pairs.append((v, self._element(mtype, target, key)))
+                except DanyError as e:
+                    raise self.error(key, f"'{v.name}' matches, but {str(e).split(': ', 2)[-1]}") from None
+        else:
+            raise self.error(key, "a pattern needs exactly one '*' on each side")
+        for v, element in pairs:
+            self._check_pair(plan, causality, v, element, key, echo=causality == "output" and stars == (0, 0))
+        return pairs
+
+    def _check_pair(self, plan: FmuPlan, causality: str, v: ModelVariable, element: Element, key: str,
+                    echo: bool) -> None:
+        ref = f"{plan.name}.{v.name}"
+        if echo and v.causality == "input":
+            # A publication may echo an input: the value the node set for the step (docs/lcm.md).
+            if v.name not in self.driven:
+                raise self.error(key, f"'{ref}' is an input that no [[subscribe]] drives")
+        elif v.causality != causality:
+            role = "an input" if v.causality == "input" else f"a {v.causality}" if v.causality != "output" \
+                else "an output"
+            raise self.error(key, f"'{ref}' is {role}, not an {causality}")
+        kind, fkind = kind_of(v), element.field.kind
+        if fkind is None or kind != fkind:
+            raise self.error(key, f"type mismatch: '{ref}' is {v.type}, field '{element.name}' is "
+                                  f"{element.field.lcm_type} (no implicit conversion)")
+        if kind == "Real":
+            vu, fu = unit_of(v), element.field.unit
+            if vu != fu:
+                raise self.error(key, f"unit mismatch: '{ref}' is in {_unit(vu)}, field '{element.name}' in "
+                                      f"{_unit(fu)}")
+
+
+def _unit(unit: str | None) -> str:
+    return f"[{unit}]" if unit else "no unit"

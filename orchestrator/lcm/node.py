@@ -1,0 +1,507 @@
+"""`dany node MAP.toml`: one FMU as a real-time LCM process (docs/lcm.md).
+
+The FMU runs through the orchestrator's own FMU layer (Slave), with the start values resolved
+as in scenarios. Subscribed messages write the FMU's input arrays as they arrive (latest value
+held); each step sets the inputs, steps the FMU and publishes the mapped outputs. A periodic node
+steps on absolute deadlines t0 + k * period; a triggered node steps once per message on its
+trigger channel. Heartbeats go out at 10 Hz on HEARTBEAT_<name>."""
+
+from __future__ import annotations
+
+import gc
+import json
+import math
+import os
+import resource
+import select
+import signal
+import sys
+import time
+from array import array
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from orchestrator.errors import DanyError, SimulationError
+from orchestrator.fmu import KINDS, STATUS_NAMES, Slave, kind_of
+from orchestrator.lcm.map_file import NodeMap, Publication, Subscription
+from orchestrator.lcm.types import package
+
+HEARTBEAT_PERIOD = 0.1  # s
+STARTING, RUNNING, FAULT, STOPPING = range(4)
+STATE_NAMES = ("starting", "running", "fault", "stopping")
+
+
+class NodeError(DanyError):
+    """The node could not run on (an FMU error, an input that never came): exit 3."""
+
+    exit_code = 3
+
+
+def utime_now() -> int:
+    return time.time_ns() // 1000
+
+
+class _Input:
+    """A subscription at run time: decodes messages into the FMU's input arrays."""
+
+    def __init__(self, sub: Subscription, slave: Slave, index: dict[str, tuple[str, int]]) -> None:
+        self.sub, self.channel, self.decode = sub, sub.channel, sub.type.decode
+        self.max_age, self.on_stale = sub.max_age, sub.on_stale
+        # (field, element index or None, the input array, its index, real?) per binding
+        self.writes = [(b.element.field.name, b.element.index, slave.inputs[index[b.var.name][0]].view,
+                        index[b.var.name][1], kind_of(b.var) == "Real") for b in sub.bindings]
+        self.count = 0
+        self.last_arrival: float | None = None  # perf_counter
+        self.source_utime = 0
+        self.utime = 0  # publication time of the last message
+        self.stale = False
+
+    def apply(self, data: bytes) -> bool:
+        """Decode one message and write its fields; False (nothing written) when it cannot be
+        decoded or a mapped real field is not finite."""
+        try:
+            msg = self.decode(data)
+            values = []
+            for name, i, _, _, real in self.writes:
+                value = getattr(msg, name) if i is None else getattr(msg, name)[i]
+                if real and not math.isfinite(value):
+                    return False
+                values.append(value)
+        except Exception:  # a foreign type, a wrong fingerprint, a truncated message
+            return False
+        for (_, _, view, j, _), value in zip(self.writes, values, strict=True):
+            view[j] = value
+        self.count += 1
+        self.last_arrival = time.perf_counter()
+        self.source_utime = int(msg.source_utime)
+        self.utime = int(msg.utime)
+        return True
+
+
+class _Output:
+    """A publication at run time: fills a message from the FMU's output arrays."""
+
+    def __init__(self, pub: Publication, slave: Slave, index: dict[str, tuple[str, int]],
+                 in_index: dict[str, tuple[str, int]]) -> None:
+        self.pub, self.channel, self.every, self.cls = pub, pub.channel, pub.every, pub.type.cls
+        # Unmapped fields: NaN for reals (unknown), the type's default otherwise; then the constants.
+        template: dict[str, Any] = {}
+        for f in pub.type.fields.values():
+            if f.name in ("utime", "seq", "source_utime"):
+                continue
+            if f.kind == "Real":
+                template[f.name] = [math.nan] * f.length if f.length else math.nan
+        template.update(pub.constants)
+        self.template = template
+        self.arrays = [name for name, value in template.items() if isinstance(value, list)]
+        kinds = list(KINDS)
+        self.scalars: list[tuple[str, int, int, Callable[[Any], Any]]] = []
+        self.elements: list[tuple[str, int, int, int, Callable[[Any], Any]]] = []
+        casts: dict[str, Callable[[Any], Any]] = {"Real": float, "Integer": int, "Boolean": bool}
+        for b in pub.bindings:
+            # values: the output arrays by kind, then the input arrays by kind (echoed inputs)
+            kind, j = index[b.var.name] if b.var.causality == "output" else in_index[b.var.name]
+            base = 0 if b.var.causality == "output" else len(kinds)
+            cast = casts[kind] if not b.negate else _negated
+            if b.element.index is None:
+                self.scalars.append((b.element.field.name, base + kinds.index(kind), j, cast))
+            else:
+                f = b.element.field
+                if f.name not in template:
+                    template[f.name] = [0 if f.kind != "Boolean" else False] * (f.length or 0)
+                    self.arrays.append(f.name)
+                self.elements.append((f.name, b.element.index, base + kinds.index(kind), j, cast))
+        self.seq = 0
+
+    def message(self, values: list[list[Any]], utime: int, source_utime: int) -> bytes:
+        msg = self.cls()
+        for name, value in self.template.items():
+            setattr(msg, name, list(value) if isinstance(value, list) else value)
+        for name, k, j, cast in self.scalars:
+            setattr(msg, name, cast(values[k][j]))
+        for name, i, k, j, cast in self.elements:
+            getattr(msg, name)[i] = cast(values[k][j])
+        msg.utime, msg.seq, msg.source_utime = utime, self.seq, source_utime
+        self.seq += 1
+        return msg.encode()
+
+
+class Node:
+    def __init__(self, node_map: NodeMap, url: str | None, stats: Path | None = None) -> None:
+        self.map, self.name, self.stats_path = node_map, node_map.name, stats
+        import lcm
+
+        try:
+            self.lc = lcm.LCM(url) if url else lcm.LCM()
+        except Exception as e:
+            raise DanyError(f"cannot open LCM at '{url or 'the default URL'}': {e}") from None
+        self.fd = self.lc.fileno()
+        self.heartbeat_cls = package().heartbeat_t
+        self.heartbeat_channel = f"HEARTBEAT_{self.name}"
+        self.state = STARTING
+        self.last_error = ""
+        self.steps = self.misses = self.decode_errors = self.stale_inputs = self.heartbeats = 0
+        self.fmu_time = 0.0
+        self.ticks = self.published_ticks = 0  # periods the FMU has advanced; at the last publication
+        self.step_time_max = 0.0
+        self.step_times = array("d")
+        self.jitters = array("d")
+        self.stop_requested = False
+        self.next_heartbeat = 0.0
+        self.slave: Slave | None = None
+        self.inputs: list[_Input] = []
+        self.outputs: list[_Output] = []
+        self.trigger: _Input | None = None
+        # trigger messages not yet stepped: (arrival time, their publication time in us)
+        self.pending: list[tuple[float, int]] = []
+        self.started = time.perf_counter()
+
+    # --- heartbeats and state -----------------------------------------------------------------
+
+    def heartbeat(self) -> None:
+        msg = self.heartbeat_cls()
+        msg.utime = msg.source_utime = utime_now()
+        msg.seq = self.heartbeats
+        msg.node, msg.state, msg.steps, msg.fmu_time = self.name, self.state, self.steps, self.fmu_time
+        msg.deadline_misses, msg.decode_errors, msg.stale_inputs = self.misses, self.decode_errors, self.stale_inputs
+        msg.step_time_max, msg.last_error = self.step_time_max, self.last_error[:500]
+        self.lc.publish(self.heartbeat_channel, msg.encode())
+        self.heartbeats += 1
+        self.step_time_max = 0.0
+        self.next_heartbeat = time.perf_counter() + HEARTBEAT_PERIOD
+
+    def set_state(self, state: int, why: str = "") -> None:
+        if state != self.state:
+            self.state = state
+            if why or state == RUNNING:
+                self.last_error = why
+            print(f"node {self.name}: {STATE_NAMES[state]}{': ' + why if why else ''}", file=sys.stderr, flush=True)
+            self.heartbeat()
+
+    # --- messages -----------------------------------------------------------------------------
+
+    def _subscribe(self) -> None:
+        for i in self.inputs:
+            def handler(channel: str, data: bytes, i: _Input = i) -> None:
+                if not i.apply(data):
+                    self.decode_errors += 1
+                elif i is self.trigger:
+                    self.pending.append((time.perf_counter(), i.utime))
+            self.lc.subscribe(i.channel, handler)
+
+    def wait(self, until: float) -> None:
+        """Handle messages (and heartbeats) until the perf_counter time `until`."""
+        while not self.stop_requested:
+            now = time.perf_counter()
+            if now >= self.next_heartbeat:
+                self.heartbeat()
+            timeout = min(until, self.next_heartbeat) - now
+            if timeout <= 0:
+                if now >= until:
+                    return
+                continue
+            readable, _, _ = select.select([self.fd], [], [], timeout)
+            if readable:
+                self.lc.handle()
+                if self.pending:
+                    return
+
+    def check_inputs(self, now: float) -> bool:
+        """Update the stale flags and the state; False when a stale input stops the steps."""
+        stopped = False
+        reasons = []
+        for i in self.inputs:
+            # An input ages from its first message on (before it, it holds its start value; an
+            # input the node cannot start without is marked init and waited for).
+            if i.max_age is None or i.last_arrival is None:
+                continue
+            age = now - i.last_arrival
+            stale = age > i.max_age
+            if stale and not i.stale:
+                self.stale_inputs += 1
+            i.stale = stale
+            if stale:
+                reasons.append(f"input '{i.channel}' is stale: no message for {age:.3f} s (max_age {i.max_age:g} s)")
+                stopped |= i.on_stale == "stop"
+        if reasons:
+            self.set_state(FAULT, "; ".join(reasons))
+        elif self.state == FAULT:
+            self.set_state(RUNNING)
+        return not stopped
+
+    # --- the FMU ------------------------------------------------------------------------------
+
+    def _load(self) -> None:
+        plan = self.map.plan
+        slave = self.slave = Slave(self.name, plan.spec.path, plan.md, on_log=self._on_log)
+        slave.instantiate()
+        slave.setup_experiment(0.0, None)
+        for v, value in plan.start_values.values():
+            slave.set_start(v, value)
+        index: dict[str, tuple[str, int]] = {}
+        inputs: dict[str, list[int]] = {k: [] for k in KINDS}
+        outputs: dict[str, list[int]] = {k: [] for k in KINDS}
+        out_index: dict[str, tuple[str, int]] = {}
+        for sub in self.map.subscriptions:
+            for b in sub.bindings:
+                kind = kind_of(b.var)
+                index[b.var.name] = (kind, len(inputs[kind]))
+                inputs[kind].append(b.var.valueReference)
+        for pub in self.map.publications:
+            for b in pub.bindings:
+                if b.var.name not in out_index and b.var.causality == "output":
+                    kind = kind_of(b.var)
+                    out_index[b.var.name] = (kind, len(outputs[kind]))
+                    outputs[kind].append(b.var.valueReference)
+        slave.bind(inputs, outputs)
+        # The inputs start from their start values (or the parameters given in the map file).
+        for sub in self.map.subscriptions:
+            for b in sub.bindings:
+                kind, j = index[b.var.name]
+                given = plan.start_values.get(b.var.name)
+                start = given[1] if given else b.var.start
+                if start is not None:
+                    slave.inputs[kind].view[j] = _number(kind, start)
+        self.inputs = [_Input(sub, slave, index) for sub in self.map.subscriptions]
+        self.outputs = [_Output(pub, slave, out_index, index) for pub in self.map.publications]
+        self.trigger = next((i for i in self.inputs if i.channel == self.map.trigger), None)
+        self.sources = {i.channel: i for i in self.inputs}
+
+    def _on_log(self, fmu: str, status: int, category: str, message: str) -> None:
+        name = STATUS_NAMES[status] if 0 <= status < len(STATUS_NAMES) else str(status)
+        print(f"FMU '{fmu}' {name}: {message}", file=sys.stderr, flush=True)
+
+    def _initialize(self) -> None:
+        """Initialization mode; the inputs marked init wait for their first message first."""
+        slave = self.slave
+        assert slave is not None
+        slave.enter_initialization_mode()
+        waiting = [i for i in self.inputs if i.sub.init]
+        deadline = time.perf_counter() + self.map.startup_timeout
+        while waiting and not self.stop_requested:
+            waiting = [i for i in waiting if i.count == 0]
+            if not waiting:
+                break
+            if time.perf_counter() > deadline:
+                names = ", ".join(f"'{i.channel}' ({i.sub.key}.init)" for i in waiting)
+                raise NodeError(f"node {self.name}: no message on {names} within the startup timeout of "
+                                f"{self.map.startup_timeout:g} s")
+            self.wait(min(deadline, time.perf_counter() + 0.01))
+        self.pending.clear()  # messages before the start initialise; they trigger no step
+        slave.set_inputs(0.0)
+        slave.exit_initialization_mode()
+        slave.get_outputs(0.0)
+
+    def _step(self, periods: int = 1) -> bool:
+        """Advance the FMU by `periods` periods: one step of that length when the FMU can take
+        it, else that many steps of one period back to back. False when the FMU ended the
+        simulation."""
+        slave = self.slave
+        assert slave is not None
+        period = self.map.period
+        h, count = (periods * period, 1) if slave.variable_steps else (period, periods)
+        for _ in range(count):
+            t = self.fmu_time
+            slave.set_inputs(t)
+            ended = slave.do_step(t, h)
+            if ended is not None:
+                self.fmu_time = ended
+                slave.get_outputs(ended)
+                return False
+            self.fmu_time = t + h
+            slave.get_outputs(self.fmu_time)
+        self.steps += 1
+        self.ticks += periods
+        return True
+
+    def _publish(self, sample_utime: int, first: bool = False) -> None:
+        slave = self.slave
+        assert slave is not None
+        values = [slave.outputs[k].view.tolist() for k in KINDS] + [slave.inputs[k].view.tolist() for k in KINDS]
+        now = utime_now()
+        before, ticks = self.published_ticks, self.ticks
+        self.published_ticks = ticks
+        for out in self.outputs:
+            # every n-th period: published when this step crossed a multiple of n
+            if not first and ticks // out.every == before // out.every:
+                continue
+            source = out.pub.source
+            if source is not None:
+                source_utime = self.sources[source].source_utime
+            elif self.trigger is not None:
+                source_utime = self.trigger.source_utime
+            else:
+                source_utime = sample_utime
+            self.lc.publish(out.channel, out.message(values, now, source_utime))
+
+    # --- running ------------------------------------------------------------------------------
+
+    def run(self) -> int:
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            signal.signal(sig, self._request_stop)
+        _precise_timers()
+        self.heartbeat()
+        try:
+            self._load()
+            self._subscribe()
+            self._initialize()
+            self._publish(utime_now(), first=True)
+            self.set_state(RUNNING)
+            gc.collect()
+            gc.freeze()  # the set-up's objects are never collected: shorter pauses while stepping
+            if self.map.trigger is None:
+                self._periodic()
+            else:
+                self._triggered()
+            if self.slave is not None:
+                self.slave.terminate()
+        except DanyError as e:
+            self.last_error = str(e)
+            self.state = FAULT
+            self.heartbeat()
+            if isinstance(e, SimulationError) and not isinstance(e, NodeError):
+                raise NodeError(f"node {self.name}: {e}") from None
+            raise
+        finally:
+            if self.slave is not None:
+                self.slave.report_pending()
+                self.slave.free()
+            self._write_stats()
+        self.state = STOPPING
+        self.heartbeat()
+        return 0
+
+    def _request_stop(self, signum: int, frame: Any) -> None:
+        self.stop_requested = True
+
+    def _periodic(self) -> None:
+        period, late = self.map.period, self.map.late_tolerance
+        # Ticks on a grid shared by every periodic node of this machine (CLOCK_MONOTONIC): at
+        # multiples of the period, shifted by phase * period, so that a consumer can be placed
+        # half a period after its producer instead of beating against it.
+        offset = self.map.phase * period
+        t0 = math.floor((time.perf_counter() - offset) / period) * period + offset
+        k = 1  # tick 0 was the initialisation
+        perf, step_times, jitters = time.perf_counter, self.step_times, self.jitters
+        while not self.stop_requested:
+            due = t0 + k * period
+            self.wait(due)
+            if self.stop_requested:
+                break
+            start = perf()
+            lateness = start - due
+            merged = int(lateness // period) if lateness >= period else 0
+            sample = utime_now()
+            if self.check_inputs(start):
+                if not self._step(merged + 1):
+                    self._publish(sample)
+                    print(f"node {self.name}: the FMU ended the simulation at t={self.fmu_time:g} s",
+                          file=sys.stderr, flush=True)
+                    return
+                self._publish(sample)
+            end = perf()
+            # Tick k is missed when it starts later than its tolerance or ends after the next tick;
+            # merged ticks had no step of their own.
+            missed = merged + (1 if lateness > late or end > due + (merged + 1) * period else 0)
+            self.misses += missed
+            elapsed = end - start
+            step_times.append(elapsed)
+            jitters.append(lateness)
+            if elapsed > self.step_time_max:
+                self.step_time_max = elapsed
+            k += merged + 1
+
+    def _triggered(self) -> None:
+        period = self.map.period
+        first: int | None = None  # publication time of the first trigger message
+        done = 0  # periods stepped since then
+        perf, step_times, jitters = time.perf_counter, self.step_times, self.jitters
+        while not self.stop_requested:
+            if not self.pending:
+                self.wait(perf() + HEARTBEAT_PERIOD)
+                self.check_inputs(perf())
+                continue
+            arrival, utime = self.pending.pop(0)
+            start = perf()
+            sample = utime_now()
+            # One step per message, over as many periods as the publisher's clock advanced since
+            # the first message (a publisher that merged ticks after a miss sends one message for
+            # them): the FMU's time follows the publisher's, its jitter does not accumulate.
+            if first is None:
+                first = utime
+            n = max(1, round((utime - first) * 1e-6 / period) + 1 - done)
+            done += n
+            if self.check_inputs(start):
+                if not self._step(n):
+                    self._publish(sample)
+                    return
+                self._publish(sample)
+            end = perf()
+            if end > arrival + period:
+                self.misses += 1
+            step_times.append(end - start)
+            jitters.append(start - arrival)
+            if end - start > self.step_time_max:
+                self.step_time_max = end - start
+
+    # --- statistics ---------------------------------------------------------------------------
+
+    def _write_stats(self) -> None:
+        if self.stats_path is None:
+            return
+        usage = resource.getrusage(resource.RUSAGE_SELF)
+        wall = time.perf_counter() - self.started
+
+        def percentiles(values: array) -> dict[str, float]:
+            if not values:
+                return {"p50": math.nan, "p99": math.nan, "max": math.nan}
+            a = np.frombuffer(values, dtype=np.float64)
+            return {"p50": float(np.percentile(a, 50)), "p99": float(np.percentile(a, 99)), "max": float(a.max())}
+
+        stats = {
+            "node": self.name, "steps": self.steps, "deadline_misses": self.misses,
+            "decode_errors": self.decode_errors, "stale_inputs": self.stale_inputs, "wall_time": wall,
+            "cpu_time": usage.ru_utime + usage.ru_stime, "cpu_share": (usage.ru_utime + usage.ru_stime) / wall,
+            "period": self.map.period, "trigger": self.map.trigger,
+            "step_time": percentiles(self.step_times), "wake_jitter": percentiles(self.jitters),
+        }
+        try:
+            self.stats_path.parent.mkdir(parents=True, exist_ok=True)
+            self.stats_path.write_text(json.dumps(stats, indent=1) + "\n", encoding="utf-8")
+        except OSError as e:
+            print(f"node {self.name}: cannot write {self.stats_path}: {e}", file=sys.stderr)
+
+
+def _precise_timers() -> None:
+    """Linux rounds the timeouts of a normal process up by its timer slack (50 us by default); a
+    1 us slack makes the wake-ups land on the deadlines."""
+    try:
+        import ctypes
+
+        ctypes.CDLL(None, use_errno=True).prctl(29, 1000, 0, 0, 0)  # PR_SET_TIMERSLACK, in ns
+    except (OSError, AttributeError):
+        pass
+
+
+def _negated(value: Any) -> bool:
+    return not value
+
+
+def _number(kind: str, value: Any) -> float | int:
+    """A start value (a model-description string or a parsed value) as the input array holds it."""
+    if kind == "Boolean":
+        return int(value is True or str(value).lower() in ("true", "1"))
+    return float(value) if kind == "Real" else int(value)
+
+
+def run_node(map_path: Path, url: str | None, overrides: list[str], name: str | None,
+             stats: Path | None) -> int:
+    from orchestrator.lcm.map_file import load_map
+
+    node_map = load_map(map_path, overrides, name)
+    url = url or os.environ.get("LCM_DEFAULT_URL") or None
+    return Node(node_map, url, stats).run()
+

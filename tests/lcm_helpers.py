@@ -1,0 +1,107 @@
+"""Helpers for the LCM tests: a recorder of every message on a URL (in a thread of the test
+process), decoding by fingerprint, and `dany node` processes."""
+
+from __future__ import annotations
+
+import os
+import select
+import subprocess
+import sys
+import threading
+import time
+from collections import defaultdict
+from collections.abc import Iterator
+from contextlib import contextmanager
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from tests.conftest import ROOT
+
+URL = "udpm://239.255.76.67:7667?ttl=0"
+
+
+def private_url() -> str:
+    """The loopback multicast group on a UDP port of its own: LCM traffic of other tests (or of
+    a robot on this machine) stays apart. On a machine without a multicast route (an isolated
+    network namespace) LCM needs `ip route add 239.0.0.0/8 dev lo` first."""
+    import socket
+
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+        s.bind(("", 0))
+        port = s.getsockname()[1]
+    return f"udpm://239.255.76.67:{port}?ttl=0"
+
+
+@dataclass
+class Recorder:
+    """Records (receive time, raw bytes) per channel until stopped."""
+
+    url: str = URL
+    messages: dict[str, list[tuple[float, bytes]]] = field(default_factory=lambda: defaultdict(list))
+
+    def __post_init__(self) -> None:
+        import lcm
+
+        self._lc = lcm.LCM(self.url)
+        self._lc.subscribe(".*", self._on)
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._run, daemon=True)
+        self._lock = threading.Lock()
+        self._thread.start()
+
+    def _on(self, channel: str, data: bytes) -> None:
+        with self._lock:
+            self.messages[channel].append((time.time(), data))
+
+    def _run(self) -> None:
+        fd = self._lc.fileno()
+        while not self._stop.is_set():
+            if select.select([fd], [], [], 0.05)[0]:
+                self._lc.handle()
+
+    def stop(self) -> None:
+        self._stop.set()
+        self._thread.join()
+
+    def decoded(self, channel: str) -> list[Any]:
+        from orchestrator.lcm.types import by_fingerprint
+
+        with self._lock:
+            items = list(self.messages.get(channel, []))
+        return [by_fingerprint()[data[:8]].cls.decode(data) for _, data in items]
+
+    def times(self, channel: str) -> list[float]:
+        with self._lock:
+            return [t for t, _ in self.messages.get(channel, [])]
+
+    def wait_for(self, channel: str, predicate: Any = None, timeout: float = 10.0) -> Any:
+        """The first decoded message on channel for which predicate holds (polling)."""
+        deadline = time.time() + timeout
+        seen = 0
+        while time.time() < deadline:
+            msgs = self.decoded(channel)
+            for msg in msgs[seen:]:
+                if predicate is None or predicate(msg):
+                    return msg
+            seen = len(msgs)
+            time.sleep(0.02)
+        raise AssertionError(f"no matching message on {channel} within {timeout} s")
+
+    def publish(self, channel: str, data: bytes) -> None:
+        self._lc.publish(channel, data)
+
+
+def dany_process(*args: str | Path, **kwargs: Any) -> subprocess.Popen[str]:
+    env = dict(os.environ, **kwargs.pop("env", {}))
+    return subprocess.Popen([sys.executable, "-m", "orchestrator", *map(str, args)], cwd=kwargs.pop("cwd", ROOT),
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env, **kwargs)
+
+
+@contextmanager
+def recording(url: str = URL) -> Iterator[Recorder]:
+    recorder = Recorder(url)
+    try:
+        yield recorder
+    finally:
+        recorder.stop()
