@@ -12,7 +12,6 @@ from typing import NoReturn
 
 from orchestrator import __version__
 from orchestrator.errors import DanyError
-from orchestrator.fmu import STATUS_NAMES, format_time
 
 
 class _Parser(argparse.ArgumentParser):
@@ -64,6 +63,9 @@ def _parser() -> argparse.ArgumentParser:
                       help="set a parameter or start value, over the map file's (repeatable)")
     node.add_argument("--stats", type=Path, default=None, metavar="FILE.json",
                       help="write timing statistics (step time, wake-up jitter, CPU share) at exit")
+    node.add_argument("--realtime", action="store_true",
+                      help="SCHED_FIFO and a zero wake-up latency request (needs root or CAP_SYS_NICE; "
+                           "falls back with a warning)")
 
     launch = commands.add_parser("launch", help="start and supervise a set of LCM nodes", description=(
         "Start the nodes of a launch file (docs/launch.md) as supervised processes and show their status."))
@@ -108,7 +110,7 @@ def _node(args: argparse.Namespace) -> int:
         from orchestrator.lcm.node import run_node
     except KeyboardInterrupt:
         return 0
-    return run_node(args.map, args.url, args.set, args.name, args.stats)
+    return run_node(args.map, args.url, args.set, args.name, args.stats, args.realtime)
 
 
 def _info(args: argparse.Namespace) -> int:
@@ -141,6 +143,7 @@ def _animate(args: argparse.Namespace) -> int:
 
 
 def _run(args: argparse.Namespace) -> int:
+    from orchestrator.fmu import STATUS_NAMES, format_time
     from orchestrator.master import Master
     from orchestrator.progress import ProgressBar
     from orchestrator.report import Reports

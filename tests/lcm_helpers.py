@@ -3,6 +3,7 @@ process), decoding by fingerprint, and `dany node` processes."""
 
 from __future__ import annotations
 
+import contextlib
 import os
 import select
 import subprocess
@@ -41,20 +42,29 @@ class Recorder:
     messages: dict[str, list[tuple[float, bytes]]] = field(default_factory=lambda: defaultdict(list))
 
     def __post_init__(self) -> None:
-        import lcm
-
-        self._lc = lcm.LCM(self.url)
-        self._lc.subscribe(".*", self._on)
         self._stop = threading.Event()
-        self._thread = threading.Thread(target=self._run, daemon=True)
         self._lock = threading.Lock()
+        self._ready = threading.Event()
+        self._thread = threading.Thread(target=self._run, daemon=True)
         self._thread.start()
+        self._ready.wait(10)
 
     def _on(self, channel: str, data: bytes) -> None:
         with self._lock:
             self.messages[channel].append((time.time(), data))
 
     def _run(self) -> None:
+        import lcm
+
+        # As real-time as the nodes (where permitted), so that the recorder keeps up with them:
+        # LCM's receive thread, created with the LCM instance, inherits this thread's policy.
+        with contextlib.suppress(OSError):
+            os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(40))
+        self._lc = lcm.LCM(self.url)
+        # LCM keeps 30 messages per subscription by default and drops the rest unseen: the
+        # recorder's Python thread may fall that far behind at thousands of messages per second.
+        self._lc.subscribe(".*", self._on).set_queue_capacity(100_000)
+        self._ready.set()
         fd = self._lc.fileno()
         while not self._stop.is_set():
             if select.select([fd], [], [], 0.05)[0]:

@@ -269,16 +269,16 @@ def test_triggered_node_steps_once_per_message_and_passes_source_utime(
         start_node: Callable[..., NodeProcess], recorder: Recorder) -> None:
     start_node(SAMPLER_MAP)
     base = time.time_ns() // 1000
-    # publication times 10 ms apart, then a gap of 30 ms: the publisher merged three ticks
-    offsets = [0, 10_000, 20_000, 50_000, 60_000]
+    # one period per message, whatever their timing (a late publisher catches up in a burst)
+    offsets = [0, 10_000, 20_000, 50_000, 50_100]
     for i, off in enumerate(offsets):
         recorder.publish("IN", zmp(0.01 * (i + 1), base + off, source_utime=1000 + i))
         time.sleep(0.02)
     out = settle(recorder, "OUT_TIME", 1 + len(offsets))  # the initial outputs, then one per message
     steps = out[1:]
     assert [m.steps for m in steps] == [1, 2, 3, 4, 5]
-    assert [m.step_time_max for m in steps] == pytest.approx([0.01, 0.01, 0.01, 0.03, 0.01])
-    assert steps[-1].fmu_time == pytest.approx(0.07)  # 0.06 s of publisher time, plus the first period
+    assert [m.step_time_max for m in steps] == pytest.approx([0.01] * 5)  # the sampler's h
+    assert steps[-1].fmu_time == pytest.approx(0.05)
     seen = settle(recorder, "OUT_U", 6)[1:]
     assert [m.ctrl_y for m in seen] == pytest.approx([0.01, 0.02, 0.03, 0.04, 0.05])
     assert [m.source_utime for m in seen] == [1000, 1001, 1002, 1003, 1004]  # the trigger's, passed on
@@ -353,21 +353,28 @@ def test_stale_input_gives_fault_and_recovery(start_node: Callable[..., NodeProc
 PERIODIC = SAMPLER_MAP.replace('trigger = "IN"\n', "")
 
 
-def test_periodic_node_counts_misses_and_keeps_its_time(start_node: Callable[..., NodeProcess],
-                                                        recorder: Recorder, tmp_path: Path) -> None:
-    """Stopped for 0.3 s at 100 Hz: the ticks missed meanwhile are counted, and the next step
-    covers them (the FMU can take a longer step), so the FMU's time stays on the wall clock."""
+def test_periodic_node_counts_misses_and_catches_up(start_node: Callable[..., NodeProcess],
+                                                     recorder: Recorder, tmp_path: Path) -> None:
+    """Stopped for 0.3 s at 100 Hz: the ~30 ticks missed meanwhile are counted; the node catches
+    up with one step and one message per tick for the last 20 (MAX_CATCH_UP) and merges the
+    older ones into one longer step (the FMU can take it), so its time stays on the wall clock."""
     node = start_node(PERIODIC, "--stats", str(tmp_path / "stats.json"))
     time.sleep(0.5)
     before = last_heartbeat(recorder, "sampler")
+    sent = len(recorder.decoded("OUT_TIME"))
     node.proc.send_signal(signal.SIGSTOP)
     time.sleep(0.3)
     node.proc.send_signal(signal.SIGCONT)
     time.sleep(0.5)
     after = last_heartbeat(recorder, "sampler")
-    assert after.deadline_misses - before.deadline_misses >= 29
-    longest = max(m.step_time_max for m in recorder.decoded("OUT_TIME"))
-    assert 0.28 <= longest <= 0.35  # one step over the ticks missed
+    missed = after.deadline_misses - before.deadline_misses
+    assert 29 <= missed <= 40
+    out = recorder.decoded("OUT_TIME")[sent:]
+    merged = [m for m in out if m.step_time_max > 0.015]
+    assert len(merged) == 1 and merged[0].step_time_max == pytest.approx(0.01 * (missed - 20), abs=0.0101)
+    times = recorder.times("OUT_TIME")[sent:]
+    burst = [b - a for a, b in zip(times, times[1:], strict=False)]
+    assert sum(gap < 0.002 for gap in burst) >= 19  # the ticks caught up, each with its message
     elapsed = (after.utime - before.utime) * 1e-6
     assert after.fmu_time - before.fmu_time == pytest.approx(elapsed, abs=0.03)
     rc, err = node.stop()
@@ -379,13 +386,14 @@ def test_periodic_node_counts_misses_and_keeps_its_time(start_node: Callable[...
 
 def test_clean_shutdown_publishes_stopping(start_node: Callable[..., NodeProcess], recorder: Recorder) -> None:
     for sig in (signal.SIGTERM, signal.SIGINT):
-        node = start_node(PERIODIC)
+        name = f"sampler_{sig.name}"
+        node = start_node(PERIODIC, "--name", name, name=name)
         time.sleep(0.2)
         rc, err = node.stop(sig)
         assert rc == 0, err
         assert "Traceback" not in err
         time.sleep(0.1)
-        assert last_heartbeat(recorder, "sampler").state == 3  # stopping, the last word
+        assert last_heartbeat(recorder, name).state == 3  # stopping, the last word
 
 
 def test_fmu_error_reports_fault_and_exits_3(start_node: Callable[..., NodeProcess], recorder: Recorder) -> None:

@@ -9,6 +9,7 @@ to the launcher's stderr, each line prefixed with `[<node>] `."""
 from __future__ import annotations
 
 import argparse
+import functools
 import json
 import os
 import select
@@ -68,12 +69,15 @@ def main(args: argparse.Namespace) -> int:
             stats.mkdir(parents=True, exist_ok=True)
         except OSError as e:
             raise DanyError(f"--stats: cannot create {stats}: {e.strerror or e}") from None
-    return Supervisor(launch, nodes, url, stats).run(args.duration)
+    return Supervisor(launch, nodes, url, stats, functools.partial(node_command, realtime=launch.realtime)) \
+        .run(args.duration)
 
 
-def node_command(spec: NodeSpec, url: str, stats: Path | None) -> list[str]:
+def node_command(spec: NodeSpec, url: str, stats: Path | None, realtime: bool = False) -> list[str]:
     """The command line of one node: `dany node` through this interpreter."""
     cmd = [sys.executable, "-m", "orchestrator", "node", str(spec.map), "--url", url, "--name", spec.name]
+    if realtime:
+        cmd.append("--realtime")
     for item in spec.set:
         cmd += ["--set", item]
     if stats is not None:

@@ -33,6 +33,7 @@ class Launch:
     status_interval: float  # s between periodic status lines; 0: only on changes
     start_timeout: float  # s a node may take from its start to its first heartbeat
     stop_timeout: float  # s a node may take to exit after SIGTERM before it is killed
+    realtime: bool  # the nodes run with `--realtime` (SCHED_FIFO, zero wake-up latency; docs/lcm.md)
     nodes: tuple[NodeSpec, ...]  # in start order
 
     def names(self) -> list[str]:
@@ -69,6 +70,7 @@ def load_launch(path: str | Path) -> Launch:
     status_interval = _non_negative(settings, "status_interval", 1.0)
     start_timeout = _positive(settings, "start_timeout", 20.0)
     stop_timeout = _positive(settings, "stop_timeout", 5.0)
+    realtime = settings.get("realtime", bool, False)
     settings.done()
     if url is not None and "://" not in url:
         raise settings.error("launch.url", f"expected an LCM URL like '{DEFAULT_URL}', got '{url}'")
@@ -82,7 +84,7 @@ def load_launch(path: str | Path) -> Launch:
             if other.name == spec.name:
                 raise root.error(f"{spec.key}.name", f"node '{spec.name}' is already defined in {other.key}")
         specs.append(spec)
-    return Launch(path, url, status_interval, start_timeout, stop_timeout, tuple(specs))
+    return Launch(path, url, status_interval, start_timeout, stop_timeout, realtime, tuple(specs))
 
 
 def _positive(t: _Table, name: str, default: float) -> float:

@@ -26,6 +26,7 @@ from orchestrator.system import FmuPlan, resolve_fmu
 RESERVED = ("utime", "seq", "source_utime")  # filled by the node itself
 CHANNEL = re.compile(r"[A-Za-z0-9_.\-/]+")
 ON_STALE = ("hold", "stop")
+SELF = "self"  # publish.source: the node's own sample (a sensor, or the virtual robot standing in for one)
 
 
 @dataclass(frozen=True)
@@ -68,7 +69,8 @@ class Publication:
     bindings: list[Binding]
     constants: dict[str, Any]  # field -> value, set once
     every: int  # publish every n-th step
-    source: str | None  # channel whose source_utime is passed on; None: the trigger's, else the step's own time
+    source: str | None  # channel whose source_utime is passed on, or "self" (the step's own time); None: the
+    # trigger's for a triggered node, else "self"
     key: str
 
 
@@ -236,8 +238,9 @@ class _Loader:
         t.done()
         if every < 1:
             raise self.error(f"{key}.every", f"must be a positive integer (publish every n-th step), got {every}")
-        if source is not None and source not in channels:
-            raise self.error(f"{key}.source", f"'{source}' is not a subscribed channel{suggestion(source, channels)}")
+        if source is not None and source != SELF and source not in channels:
+            raise self.error(f"{key}.source", f"'{source}' is not a subscribed channel{suggestion(source, channels)} "
+                                              f"(or '{SELF}': the node's own sample)")
         filled: dict[str, str] = {}
         bindings: list[Binding] = []
         for field_side, var_side in fields.items():

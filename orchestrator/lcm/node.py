@@ -26,10 +26,13 @@ import numpy as np
 
 from orchestrator.errors import DanyError, SimulationError
 from orchestrator.fmu import KINDS, STATUS_NAMES, Slave, kind_of
-from orchestrator.lcm.map_file import NodeMap, Publication, Subscription
+from orchestrator.lcm.map_file import SELF, NodeMap, Publication, Subscription
+from orchestrator.lcm.realtime import Realtime
 from orchestrator.lcm.types import package
 
 HEARTBEAT_PERIOD = 0.1  # s
+QUEUE_CAPACITY = 1000  # messages per subscription
+MAX_CATCH_UP = 20  # ticks a late periodic node steps one by one before it merges the rest
 STARTING, RUNNING, FAULT, STOPPING = range(4)
 STATE_NAMES = ("starting", "running", "fault", "stopping")
 
@@ -56,7 +59,6 @@ class _Input:
         self.count = 0
         self.last_arrival: float | None = None  # perf_counter
         self.source_utime = 0
-        self.utime = 0  # publication time of the last message
         self.stale = False
 
     def apply(self, data: bytes) -> bool:
@@ -77,7 +79,6 @@ class _Input:
         self.count += 1
         self.last_arrival = time.perf_counter()
         self.source_utime = int(msg.source_utime)
-        self.utime = int(msg.utime)
         return True
 
 
@@ -130,8 +131,14 @@ class _Output:
 
 
 class Node:
-    def __init__(self, node_map: NodeMap, url: str | None, stats: Path | None = None) -> None:
+    def __init__(self, node_map: NodeMap, url: str | None, stats: Path | None = None, realtime: bool = False) -> None:
         self.map, self.name, self.stats_path = node_map, node_map.name, stats
+        self.realtime: Realtime | None = None
+        if realtime:  # before LCM starts its receive thread, which inherits the policy
+            self.realtime = Realtime()
+            self.realtime.enter()
+            for warning in self.realtime.warnings:
+                print(f"node {self.name}: warning: {warning}", file=sys.stderr, flush=True)
         import lcm
 
         try:
@@ -155,8 +162,7 @@ class Node:
         self.inputs: list[_Input] = []
         self.outputs: list[_Output] = []
         self.trigger: _Input | None = None
-        # trigger messages not yet stepped: (arrival time, their publication time in us)
-        self.pending: list[tuple[float, int]] = []
+        self.pending: list[float] = []  # arrival times of the trigger messages not yet stepped
         self.started = time.perf_counter()
 
     # --- heartbeats and state -----------------------------------------------------------------
@@ -189,8 +195,10 @@ class Node:
                 if not i.apply(data):
                     self.decode_errors += 1
                 elif i is self.trigger:
-                    self.pending.append((time.perf_counter(), i.utime))
-            self.lc.subscribe(i.channel, handler)
+                    self.pending.append(time.perf_counter())
+            # LCM drops messages beyond a subscription's queue (30 by default) without a word; a
+            # triggered node must see every message, so the queue holds a second of them.
+            self.lc.subscribe(i.channel, handler).set_queue_capacity(QUEUE_CAPACITY)
 
     def wait(self, until: float) -> None:
         """Handle messages (and heartbeats) until the perf_counter time `until`."""
@@ -329,12 +337,12 @@ class Node:
             if not first and ticks // out.every == before // out.every:
                 continue
             source = out.pub.source
-            if source is not None:
-                source_utime = self.sources[source].source_utime
-            elif self.trigger is not None:
-                source_utime = self.trigger.source_utime
-            else:
+            if source == SELF or (source is None and self.trigger is None):
                 source_utime = sample_utime
+            elif source is not None:
+                source_utime = self.sources[source].source_utime
+            else:
+                source_utime = self.trigger.source_utime
             self.lc.publish(out.channel, out.message(values, now, source_utime))
 
     # --- running ------------------------------------------------------------------------------
@@ -369,6 +377,8 @@ class Node:
             if self.slave is not None:
                 self.slave.report_pending()
                 self.slave.free()
+            if self.realtime is not None:
+                self.realtime.leave()
             self._write_stats()
         self.state = STOPPING
         self.heartbeat()
@@ -393,49 +403,47 @@ class Node:
                 break
             start = perf()
             lateness = start - due
-            merged = int(lateness // period) if lateness >= period else 0
-            sample = utime_now()
-            if self.check_inputs(start):
-                if not self._step(merged + 1):
+            behind = int(lateness // period) if lateness >= period else 0  # later ticks already due
+            # Catching up: each tick due gets its own step and its own messages, back to back, so
+            # that the triggered nodes downstream step once per message and stay on this clock.
+            # Further behind than MAX_CATCH_UP ticks, the rest are merged into one step.
+            merged = max(0, behind - MAX_CATCH_UP)
+            for i in range(behind - merged + 1):
+                sample = utime_now()
+                if self.check_inputs(perf()):
+                    if not self._step(merged + 1 if i == 0 else 1):
+                        self._publish(sample)
+                        print(f"node {self.name}: the FMU ended the simulation at t={self.fmu_time:g} s",
+                              file=sys.stderr, flush=True)
+                        return
                     self._publish(sample)
-                    print(f"node {self.name}: the FMU ended the simulation at t={self.fmu_time:g} s",
-                          file=sys.stderr, flush=True)
-                    return
-                self._publish(sample)
             end = perf()
             # Tick k is missed when it starts later than its tolerance or ends after the next tick;
-            # merged ticks had no step of their own.
-            missed = merged + (1 if lateness > late or end > due + (merged + 1) * period else 0)
+            # the ticks caught up (or merged) meanwhile missed theirs too.
+            missed = behind + (1 if lateness > late or end > due + (behind + 1) * period else 0)
             self.misses += missed
             elapsed = end - start
             step_times.append(elapsed)
             jitters.append(lateness)
             if elapsed > self.step_time_max:
                 self.step_time_max = elapsed
-            k += merged + 1
+            k += behind + 1
 
     def _triggered(self) -> None:
         period = self.map.period
-        first: int | None = None  # publication time of the first trigger message
-        done = 0  # periods stepped since then
         perf, step_times, jitters = time.perf_counter, self.step_times, self.jitters
         while not self.stop_requested:
             if not self.pending:
                 self.wait(perf() + HEARTBEAT_PERIOD)
                 self.check_inputs(perf())
                 continue
-            arrival, utime = self.pending.pop(0)
+            arrival = self.pending.pop(0)
             start = perf()
             sample = utime_now()
-            # One step per message, over as many periods as the publisher's clock advanced since
-            # the first message (a publisher that merged ticks after a miss sends one message for
-            # them): the FMU's time follows the publisher's, its jitter does not accumulate.
-            if first is None:
-                first = utime
-            n = max(1, round((utime - first) * 1e-6 / period) + 1 - done)
-            done += n
+            # One step of one period per message: a periodic publisher sends one message per tick,
+            # also when it catches up after a miss (docs/lcm.md).
             if self.check_inputs(start):
-                if not self._step(n):
+                if not self._step(1):
                     self._publish(sample)
                     return
                 self._publish(sample)
@@ -498,10 +506,10 @@ def _number(kind: str, value: Any) -> float | int:
 
 
 def run_node(map_path: Path, url: str | None, overrides: list[str], name: str | None,
-             stats: Path | None) -> int:
+             stats: Path | None, realtime: bool = False) -> int:
     from orchestrator.lcm.map_file import load_map
 
     node_map = load_map(map_path, overrides, name)
     url = url or os.environ.get("LCM_DEFAULT_URL") or None
-    return Node(node_map, url, stats).run()
+    return Node(node_map, url, stats, realtime).run()
 

@@ -1,0 +1,37 @@
+"""Real-time settings of a node process, as cyclictest makes them: SCHED_FIFO, and a PM QoS
+request of zero wake-up latency (/dev/cpu_dma_latency) that keeps the CPUs out of the idle states
+whose exit takes milliseconds (seen on virtual machines: a sleeping periodic loop wakes up to
+several ms late without it). Each needs root or CAP_SYS_NICE; what cannot be had is reported and
+the node runs on without it."""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import struct
+
+FIFO_PRIORITY = 40  # above the default of threaded interrupt handlers' neighbours, below the kernel's own (50)
+
+
+class Realtime:
+    def __init__(self) -> None:
+        self._latency_fd: int | None = None
+        self.warnings: list[str] = []
+
+    def enter(self) -> None:
+        try:
+            os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(FIFO_PRIORITY))
+        except (OSError, AttributeError) as e:
+            self.warnings.append(f"no SCHED_FIFO ({getattr(e, 'strerror', None) or e}): normal scheduling")
+        try:
+            fd = os.open("/dev/cpu_dma_latency", os.O_WRONLY)
+            os.write(fd, struct.pack("i", 0))  # held while the file stays open
+            self._latency_fd = fd
+        except OSError as e:
+            self.warnings.append(f"no /dev/cpu_dma_latency ({e.strerror or e}): CPUs may idle deeply")
+
+    def leave(self) -> None:
+        if self._latency_fd is not None:
+            with contextlib.suppress(OSError):
+                os.close(self._latency_fd)
+            self._latency_fd = None

@@ -1,0 +1,223 @@
+"""The balance loop over LCM (launch/sim_lcm.toml and sim_nn.toml) against the same walk in
+lockstep: real node processes, real multicast traffic on loopback (a UDP port of its own),
+every channel recorded by the test.
+
+Deadline-miss allowance: 1 % of a node's ticks. This machine's timers wake a sleeping process
+up to a few ms late about once a second (a bare Python loop with the same real-time settings
+shows the same, `make bench` prints it as the floor), and the first ticks of the gait meet the
+other nodes initialising."""
+
+from __future__ import annotations
+
+import re
+import signal
+import subprocess
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from tests.conftest import ROOT
+from tests.cosim_helpers import dany
+from tests.lcm_helpers import Recorder, dany_process, private_url
+
+WALK = 23.0  # s: the 22 s of scenarios/walk_balance.toml and a margin
+MISS_ALLOWANCE = 0.01
+NODES = ("fuzzy", "robot", "kinematics", "pendulum", "servo", "gait")
+RATES = {  # Hz, as the map files of launch/nodes/ configure them
+    "JOINT_COMMAND": 1000, "GAIT_STATE": 1000, "JOINT_STATE": 1000, "LEG_KINEMATICS": 1000,
+    "SERVO_PULSE": 100, "ANKLE_TORQUE": 100, "FOOT_FORCE": 100, "ZMP": 50, "BALANCE_COMMAND": 50,
+    **{f"HEARTBEAT_{n}": 10 for n in NODES},
+}
+
+
+def lockstep_fraction(scenario: str, tmp_path: Path) -> str:
+    proc = dany("run", ROOT / "scenarios" / scenario, "-o", tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    return proc.stdout
+
+
+def rate(times: list[float]) -> float:
+    t = np.array(times)
+    t = t[(t > t[0] + 1.0) & (t < t[-1] - 1.0)]  # the steady part
+    return (len(t) - 1) / (t[-1] - t[0])
+
+
+@pytest.fixture(scope="module")
+def sim_lcm(tmp_path_factory: pytest.TempPathFactory) -> tuple[Recorder, subprocess.CompletedProcess[str], Path]:
+    stats = tmp_path_factory.mktemp("stats")
+    url = private_url()
+    rec = Recorder(url)
+    try:
+        proc = dany_process("launch", ROOT / "launch" / "sim_lcm.toml", "--url", url, "--duration", str(WALK),
+                            "--stats", stats)
+        out, err = proc.communicate(timeout=WALK + 90)
+    finally:
+        rec.stop()
+    return rec, subprocess.CompletedProcess(proc.args, proc.returncode, out, err), stats
+
+
+def test_sim_lcm_runs_and_stops_cleanly(sim_lcm: tuple[Recorder, subprocess.CompletedProcess[str], Path]) -> None:
+    _, proc, _ = sim_lcm
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    assert "Traceback" not in proc.stderr
+    started = re.findall(r"^start (\w+) pid=", proc.stdout, re.M)
+    assert started == list(NODES)
+    assert re.findall(r"^stopped (\w+) code=0", proc.stdout, re.M) == list(reversed(NODES))
+    last = {name: line for name, line in re.findall(r"^status (\w+) (.*)$", proc.stdout, re.M)}
+    for name in NODES:
+        assert "state=running" in last[name], last[name]
+
+
+def test_every_channel_at_its_rate(sim_lcm: tuple[Recorder, subprocess.CompletedProcess[str], Path]) -> None:
+    rec, _, _ = sim_lcm
+    for channel, expected in RATES.items():
+        measured = rate(rec.times(channel))
+        assert measured == pytest.approx(expected, rel=0.10), f"{channel}: {measured:.1f} Hz, expected {expected}"
+
+
+def test_heartbeats_running_without_faults(sim_lcm: tuple[Recorder, subprocess.CompletedProcess[str], Path]) -> None:
+    rec, _, _ = sim_lcm
+    # The stop goes in reverse order, the gait first: its consumers then rightly see stale inputs.
+    stop = min(b.utime for b in rec.decoded("HEARTBEAT_gait") if b.state == 3)
+    for name in NODES:
+        beats = rec.decoded(f"HEARTBEAT_{name}")
+        assert beats[-1].state == 3  # stopping: the clean end
+        running = [b for b in beats if b.state == 1]
+        assert len(running) >= 10 * (WALK - 1)
+        assert not [b for b in beats if b.state == 2 and b.utime < stop], f"{name} reported a fault"
+        last = running[-1]
+        assert last.decode_errors == 0 and last.stale_inputs == 0, name
+        assert last.deadline_misses <= MISS_ALLOWANCE * last.steps, f"{name}: {last.deadline_misses} misses " \
+                                                                   f"in {last.steps} steps"
+
+
+def test_zmp_inside_as_in_lockstep(sim_lcm: tuple[Recorder, subprocess.CompletedProcess[str], Path],
+                                   tmp_path: Path) -> None:
+    """The ZMP stays inside the support polygon over LCM as in the lockstep walk, within 1
+    percentage point. They differ at all because each node samples the latest message of its
+    inputs in real time instead of the master's exact order: a tick the gait misses is merged
+    into the next (a 2 ms step), and the controller's ZMP sample falls where the robot's 20th
+    step falls, not on the master's grid."""
+    rec, _, _ = sim_lcm
+    summary = lockstep_fraction("walk_balance.toml", tmp_path)
+    lockstep = float(re.search(r"time the ZMP is inside the support polygon: ([\d.]+)%", summary).group(1)) / 100
+    zmp = rec.decoded("ZMP")
+    assert len(zmp) >= 50 * 22
+    first = zmp[0].utime
+    walk = [m for m in zmp if (m.utime - first) * 1e-6 <= 22.0]  # the scenario's 22 s
+    inside = sum(m.inside for m in walk) / len(walk)
+    assert all(m.valid and m.source == 1 for m in walk)
+    assert inside >= 0.99
+    assert abs(inside - lockstep) <= 0.01, f"LCM {inside:.4f}, lockstep {lockstep:.4f}"
+
+
+def test_source_utime_follows_the_chain(sim_lcm: tuple[Recorder, subprocess.CompletedProcess[str], Path]) -> None:
+    """A balance command carries the sample time of the ZMP it was computed from, and the gait's
+    joint commands carry that of the balance command they used: the end-to-end age is measurable."""
+    rec, _, _ = sim_lcm
+    zmp = {m.source_utime: m.utime for m in rec.decoded("ZMP")}
+    balance = rec.decoded("BALANCE_COMMAND")[5:]
+    unknown = [b.source_utime for b in balance if b.source_utime not in zmp]
+    assert not unknown, f"{len(unknown)} of {len(balance)}: {unknown[:5]} (ZMP {sorted(zmp)[:5]})"
+    ages = [b.utime - zmp[b.source_utime] for b in balance]
+    assert 0 < np.median(ages) < 5000  # us
+    commands = rec.decoded("JOINT_COMMAND")[1000:]
+    carried = {c.source_utime for c in commands}
+    assert carried <= set(zmp) | {0}
+    assert len(carried) >= 40 * (WALK - 3)  # each new balance command reaches the commands
+
+
+def test_stats_files(sim_lcm: tuple[Recorder, subprocess.CompletedProcess[str], Path]) -> None:
+    import json
+
+    _, _, stats = sim_lcm
+    for name in NODES:
+        data = json.loads((stats / f"{name}.json").read_text())
+        assert data["node"] == name and data["steps"] > 0
+        assert 0 < data["cpu_share"] < 1
+        assert data["step_time"]["p50"] <= data["step_time"]["p99"] <= data["step_time"]["max"]
+
+
+def test_sim_nn_follows_the_reference_as_in_lockstep(tmp_path: Path) -> None:
+    """The same controller on the NN plant node: after the first step the plant's ZMP stays as
+    close to the gait's reference as in scenarios/balance_nn.toml."""
+    summary = lockstep_fraction("balance_nn.toml", tmp_path)
+    lockstep = float(re.search(r"largest \|zmp_ref - zmp\| .*?: ([\d.]+)", summary).group(1))
+    url = private_url()
+    rec = Recorder(url)
+    try:
+        proc = dany_process("launch", ROOT / "launch" / "sim_nn.toml", "--url", url, "--duration", "12")
+        out, err = proc.communicate(timeout=100)
+    finally:
+        rec.stop()
+    assert proc.returncode == 0, out + err
+    gait = rec.decoded("GAIT_STATE")
+    zmp = [m for m in rec.decoded("ZMP") if m.valid]
+    assert all(m.source == 2 for m in zmp)
+    t_ref = np.array([g.utime for g in gait])
+    ref = np.array([g.zmp_ref_y for g in gait])
+    start = t_ref[0]
+    errors = []
+    for m in zmp:
+        i = np.searchsorted(t_ref, m.utime) - 1
+        if i >= 0 and (m.utime - start) * 1e-6 > 2.5:
+            errors.append(abs(ref[i] - m.ctrl_y))
+    assert len(errors) > 400
+    assert max(errors) <= lockstep + 0.01, f"LCM {max(errors):.4f} m, lockstep {lockstep:.4f} m"
+
+
+def test_killing_nodes_mid_walk_applies_their_policies(tmp_path: Path) -> None:
+    """servo restarts (on_exit = restart), and the walk goes on; gait stops all (on_exit = stop)."""
+    url = private_url()
+    rec = Recorder(url)
+    lines: list[tuple[float, str]] = []
+    proc = dany_process("launch", ROOT / "launch" / "sim_lcm.toml", "--url", url, "--duration", "30")
+    try:
+        def wait_line(pattern: str, timeout: float) -> tuple[float, str]:
+            deadline = time.time() + timeout
+            while time.time() < deadline:
+                line = proc.stdout.readline() if proc.stdout else ""
+                if line:
+                    lines.append((time.time(), line.rstrip()))
+                    if re.search(pattern, line):
+                        return lines[-1]
+            raise AssertionError(f"no line matching {pattern!r}: {lines[-5:]}")
+
+        pids = {}
+        for _ in NODES:
+            _, line = wait_line(r"^start \w+ pid=", 60)
+            name, pid = re.match(r"start (\w+) pid=(\d+)", line).groups()
+            pids[name] = int(pid)
+        rec.wait_for("HEARTBEAT_gait", lambda m: m.state == 1, timeout=20)
+        time.sleep(2.0)
+        killed = time.time()
+        import os
+
+        os.kill(pids["servo"], signal.SIGKILL)
+        at, line = wait_line(r"^exit servo ", 5)
+        assert at - killed <= 0.5, f"reported after {at - killed:.3f} s"
+        assert "signal=SIGKILL action=restart restart=1/3" in line
+        restarted, _ = wait_line(r"^start servo pid=", 5)
+        rec.wait_for("HEARTBEAT_servo", lambda m: m.state == 1 and m.steps > 100 and m.utime > restarted * 1e6,
+                     timeout=20)
+        assert rec.times("JOINT_STATE")[-1] > restarted + 0.1  # the restarted servo serves the walk again
+        killed = time.time()
+        os.kill(pids["gait"], signal.SIGKILL)
+        at, line = wait_line(r"^exit gait ", 5)
+        assert at - killed <= 0.5, f"reported after {at - killed:.3f} s"
+        assert "signal=SIGKILL action=stop-all" in line
+        # (not communicate(): it reads the pipes' fds and would skip what readline buffered)
+        out = proc.stdout.read() if proc.stdout else ""
+        err = proc.stderr.read() if proc.stderr else ""
+        proc.wait(timeout=30)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.communicate()
+        rec.stop()
+    out = "\n".join(line for _, line in lines) + "\n" + out
+    assert proc.returncode == 3, err
+    assert "stop-all reason=node-exit" in out, out
+    assert re.findall(r"^stopped (\w+)", out, re.M) == ["servo", "pendulum", "kinematics", "robot", "fuzzy"]
