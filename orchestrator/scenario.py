@@ -154,20 +154,25 @@ def _describe(value: Any) -> str:
     return repr(value)
 
 
-def load_scenario(path: str | Path) -> Scenario:
-    """Read and structurally check a scenario file. Raises DanyError with a one-line message."""
-    path = Path(path)
+def read_toml(path: Path, what: str) -> dict[str, Any]:
+    """The TOML document of a file; DanyError naming it when it is missing, unreadable or not
+    TOML (`what`: "scenario file", "map file", ...)."""
     try:
         text = path.read_text(encoding="utf-8")
     except FileNotFoundError:
-        raise DanyError(f"scenario file not found: {path}") from None
+        raise DanyError(f"{what} not found: {path}") from None
     except (OSError, UnicodeDecodeError) as e:
         raise DanyError(f"{path}: cannot read: {e}") from None
     try:
-        data = tomllib.loads(text)
+        return tomllib.loads(text)
     except tomllib.TOMLDecodeError as e:
         raise DanyError(f"{path}: invalid TOML: {e}") from None
 
+
+def load_scenario(path: str | Path) -> Scenario:
+    """Read and structurally check a scenario file. Raises DanyError with a one-line message."""
+    path = Path(path)
+    data = read_toml(path, "scenario file")
     base = path.parent
     root = _Table(data, "", path)
     root.known = ["simulation", "fmus", "connections", "inputs", "record", "report"]

@@ -12,6 +12,21 @@ from pathlib import Path
 from tests.conftest import ROOT, TEST_FMU_DIR
 
 
+def write_file(folder: Path, body: str, name: str) -> Path:
+    """A (TOML) file of the dedented body in folder."""
+    path = folder / name
+    path.write_text(textwrap.dedent(body), encoding="utf-8")
+    return path
+
+
+def one_error_line(proc: subprocess.CompletedProcess[str]) -> str:
+    """The single `error: ...` line of a failed command (no traceback, nothing else)."""
+    assert "Traceback" not in proc.stderr
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("error: "), proc.stderr
+    return lines[0]
+
+
 def write_scenario(folder: Path, body: str, name: str = "scenario.toml") -> Path:
     """A scenario file; '@TEST_FMUS@' in body stands for the test FMU folder."""
     path = folder / name

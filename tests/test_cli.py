@@ -11,7 +11,7 @@ from pathlib import Path
 import pytest
 
 from tests.conftest import FMU_DIR, ROOT, TEST_FMU_DIR
-from tests.cosim_helpers import dany, read_result, write_scenario
+from tests.cosim_helpers import dany, one_error_line, read_result, write_scenario
 
 SCENARIO = """
 [simulation]
@@ -29,13 +29,6 @@ to = "gain.u"
 to = "integ.u"
 value = 1.0
 """
-
-
-def one_error_line(proc: subprocess.CompletedProcess[str]) -> str:
-    assert "Traceback" not in proc.stderr
-    lines = proc.stderr.strip().splitlines()
-    assert len(lines) == 1 and lines[0].startswith("error: "), proc.stderr
-    return lines[0]
 
 
 def test_run_writes_csv_and_summary(tmp_path: Path) -> None:

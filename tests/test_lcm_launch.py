@@ -8,7 +8,6 @@ import os
 import signal
 import subprocess
 import sys
-import textwrap
 import threading
 import time
 from collections.abc import Callable, Iterator
@@ -17,7 +16,7 @@ from pathlib import Path
 import pytest
 
 from tests.conftest import ROOT, TEST_FMU_DIR
-from tests.cosim_helpers import dany
+from tests.cosim_helpers import dany, one_error_line, write_file
 
 # A port of its own: other LCM processes on this machine (other tests, a running robot) stay apart.
 URL = f"udpm://239.255.76.67:{20000 + os.getpid() % 20000}?ttl=0"
@@ -52,16 +51,7 @@ set = ["b.increment=2"]
 
 
 def write(folder: Path, body: str, name: str = "launch.toml") -> Path:
-    path = folder / name
-    path.write_text(textwrap.dedent(body), encoding="utf-8")
-    return path
-
-
-def one_error_line(proc: subprocess.CompletedProcess[str]) -> str:
-    assert "Traceback" not in proc.stderr
-    lines = proc.stderr.strip().splitlines()
-    assert len(lines) == 1 and lines[0].startswith("error: "), proc.stderr
-    return lines[0]
+    return write_file(folder, body, name)
 
 
 # --- the launch file --------------------------------------------------------------------------

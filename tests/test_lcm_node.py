@@ -9,7 +9,6 @@ import math
 import signal
 import subprocess
 import sys
-import textwrap
 import time
 from collections.abc import Callable, Iterator
 from pathlib import Path
@@ -17,7 +16,7 @@ from pathlib import Path
 import pytest
 
 from tests.conftest import FMU_DIR, ROOT, TEST_FMU_DIR
-from tests.cosim_helpers import dany
+from tests.cosim_helpers import dany, one_error_line, write_file
 from tests.lcm_helpers import Recorder, dany_process, private_url
 
 SAMPLER = (TEST_FMU_DIR / "sampler.fmu").as_posix()
@@ -51,16 +50,7 @@ set = {{ valid = true, source = "SOURCE_NN_PLANT" }}
 
 
 def write(folder: Path, body: str, name: str = "node.toml") -> Path:
-    path = folder / name
-    path.write_text(textwrap.dedent(body), encoding="utf-8")
-    return path
-
-
-def one_error_line(proc: subprocess.CompletedProcess[str]) -> str:
-    assert "Traceback" not in proc.stderr
-    lines = proc.stderr.strip().splitlines()
-    assert len(lines) == 1 and lines[0].startswith("error: "), proc.stderr
-    return lines[0]
+    return write_file(folder, body, name)
 
 
 # --- map-file errors: one per class -----------------------------------------------------------

@@ -4,13 +4,12 @@ No `lcm` import here: the file is checked before anything is opened or started."
 
 from __future__ import annotations
 
-import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 from orchestrator.errors import DanyError
-from orchestrator.scenario import FMU_NAME, _describe, _Table, suggestion
+from orchestrator.scenario import FMU_NAME, _describe, _Table, read_toml, suggestion
 
 POLICIES = ("restart", "stop")
 DEFAULT_URL = "udpm://239.255.76.67:7667?ttl=0"  # LCM's own default, loopback only
@@ -51,16 +50,7 @@ class Launch:
 def load_launch(path: str | Path) -> Launch:
     """Read and check a launch file. Raises DanyError with a one-line message."""
     path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise DanyError(f"launch file not found: {path}") from None
-    except (OSError, UnicodeDecodeError) as e:
-        raise DanyError(f"{path}: cannot read: {e}") from None
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as e:
-        raise DanyError(f"{path}: invalid TOML: {e}") from None
+    data = read_toml(path, "launch file")
 
     root = _Table(data, "", path)
     settings = _Table(root.get("launch", dict, {}), "launch", path)

@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import math
 import re
-import tomllib
 from collections.abc import Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -20,7 +19,7 @@ from fmpy.model_description import ModelVariable
 from orchestrator.errors import DanyError
 from orchestrator.fmu import kind_of, unit_of
 from orchestrator.lcm.types import Field, MessageType, message_type
-from orchestrator.scenario import FmuSpec, _Table, quote_key, suggestion
+from orchestrator.scenario import FmuSpec, _Table, quote_key, read_toml, suggestion
 from orchestrator.system import FmuPlan, resolve_fmu
 
 RESERVED = ("utime", "seq", "source_utime")  # filled by the node itself
@@ -95,16 +94,7 @@ class NodeMap:
 def load_map(path: str | Path, overrides: Iterable[str] = (), name: str | None = None) -> NodeMap:
     """Read and check a map file. Raises DanyError with one line naming the file and the key."""
     path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise DanyError(f"map file not found: {path}") from None
-    except (OSError, UnicodeDecodeError) as e:
-        raise DanyError(f"{path}: cannot read: {e}") from None
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as e:
-        raise DanyError(f"{path}: invalid TOML: {e}") from None
+    data = read_toml(path, "map file")
     return _Loader(path, data).load(list(overrides), name)
 
 
