@@ -27,7 +27,7 @@ import numpy as np
 from orchestrator.errors import DanyError, SimulationError
 from orchestrator.fmu import KINDS, STATUS_NAMES, Slave, kind_of
 from orchestrator.lcm.map_file import SELF, NodeMap, Publication, Subscription
-from orchestrator.lcm.realtime import Realtime
+from orchestrator.lcm.realtime import PERIODIC_PRIORITY, TRIGGERED_PRIORITY, Realtime
 from orchestrator.lcm.types import package
 
 HEARTBEAT_PERIOD = 0.1  # s
@@ -136,7 +136,7 @@ class Node:
         self.realtime: Realtime | None = None
         if realtime:  # before LCM starts its receive thread, which inherits the policy
             self.realtime = Realtime()
-            self.realtime.enter()
+            self.realtime.enter(TRIGGERED_PRIORITY if node_map.trigger else PERIODIC_PRIORITY)
             for warning in self.realtime.warnings:
                 print(f"node {self.name}: warning: {warning}", file=sys.stderr, flush=True)
         import lcm

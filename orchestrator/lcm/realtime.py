@@ -10,7 +10,10 @@ import contextlib
 import os
 import struct
 
-FIFO_PRIORITY = 40  # above the default of threaded interrupt handlers' neighbours, below the kernel's own (50)
+# Below the kernel's threaded interrupt handlers (50). A periodic node, the clock of the triggered
+# chain behind it, runs above the triggered nodes, so that its tick preempts them (rate-monotonic).
+PERIODIC_PRIORITY = 42
+TRIGGERED_PRIORITY = 40
 
 
 class Realtime:
@@ -18,9 +21,9 @@ class Realtime:
         self._latency_fd: int | None = None
         self.warnings: list[str] = []
 
-    def enter(self) -> None:
+    def enter(self, priority: int = TRIGGERED_PRIORITY) -> None:
         try:
-            os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(FIFO_PRIORITY))
+            os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(priority))
         except (OSError, AttributeError) as e:
             self.warnings.append(f"no SCHED_FIFO ({getattr(e, 'strerror', None) or e}): normal scheduling")
         try:
