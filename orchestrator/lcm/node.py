@@ -146,6 +146,9 @@ class Node:
         except Exception as e:
             raise DanyError(f"cannot open LCM at '{url or 'the default URL'}': {e}") from None
         self.fd = self.lc.fileno()
+        self.wakeup, self.wakeup_write = os.pipe()
+        os.set_blocking(self.wakeup, False)
+        os.set_blocking(self.wakeup_write, False)
         self.heartbeat_cls = package().heartbeat_t
         self.heartbeat_channel = f"HEARTBEAT_{self.name}"
         self.state = STARTING
@@ -211,8 +214,10 @@ class Node:
                 if now >= until:
                     return
                 continue
-            readable, _, _ = select.select([self.fd], [], [], timeout)
-            if readable:
+            readable, _, _ = select.select([self.fd, self.wakeup], [], [], timeout)
+            if self.wakeup in readable:
+                os.read(self.wakeup, 64)  # the signal's handler has run
+            if self.fd in readable:
                 self.lc.handle()
                 if self.pending:
                     return
@@ -350,6 +355,9 @@ class Node:
     def run(self) -> int:
         for sig in (signal.SIGINT, signal.SIGTERM):
             signal.signal(sig, self._request_stop)
+        # A signal writes a byte to this pipe, so that a wait in select() ends at once (a stop
+        # then takes milliseconds, not the rest of a timeout: the other nodes see no stale input).
+        signal.set_wakeup_fd(self.wakeup_write)
         _precise_timers()
         self.heartbeat()
         try:
