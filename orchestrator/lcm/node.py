@@ -97,7 +97,6 @@ class _Output:
                 template[f.name] = [math.nan] * f.length if f.length else math.nan
         template.update(pub.constants)
         self.template = template
-        self.arrays = [name for name, value in template.items() if isinstance(value, list)]
         kinds = list(KINDS)
         self.scalars: list[tuple[str, int, int, Callable[[Any], Any]]] = []
         self.elements: list[tuple[str, int, int, int, Callable[[Any], Any]]] = []
@@ -113,7 +112,6 @@ class _Output:
                 f = b.element.field
                 if f.name not in template:
                     template[f.name] = [0 if f.kind != "Boolean" else False] * (f.length or 0)
-                    self.arrays.append(f.name)
                 self.elements.append((f.name, b.element.index, base + kinds.index(kind), j, cast))
         self.seq = 0
 
