@@ -22,7 +22,7 @@ class _Parser(argparse.ArgumentParser):
 
 
 def _parser() -> argparse.ArgumentParser:
-    parser = _Parser(prog="dany", description="Co-simulation toolkit for the Dany walker biped.")
+    parser = _Parser(prog="dany", description="Co-simulation and hardware-runtime toolkit for the Dany walker biped.")
     parser.add_argument("--version", action="version", version=f"dany {__version__}")
     commands = parser.add_subparsers(dest="command", required=True, metavar="COMMAND", parser_class=_Parser)
 

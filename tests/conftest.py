@@ -17,3 +17,11 @@ def robot_params() -> dict[str, float]:
     from orchestrator.robot import load_robot
 
     return load_robot(DEFAULT_ROBOT).parameters
+
+
+@pytest.fixture(scope="session")
+def lcm_multicast() -> None:
+    """LCM multicast on loopback works (or is made to: see tests/lcm_helpers.ensure_multicast)."""
+    from tests.lcm_helpers import ensure_multicast
+
+    ensure_multicast()

@@ -115,3 +115,34 @@ def recording(url: str = URL) -> Iterator[Recorder]:
         yield recorder
     finally:
         recorder.stop()
+
+
+def ensure_multicast() -> None:
+    """LCM's UDP multicast must loop back on this machine. Where it does not (an isolated network
+    namespace without a multicast route) and we are root, add the route LCM needs:
+    `ip route add 239.0.0.0/8 dev lo`; otherwise fail with what to do."""
+    if _loops_back():
+        return
+    if os.geteuid() == 0:
+        subprocess.run(["ip", "route", "add", "239.0.0.0/8", "dev", "lo"], capture_output=True, check=False)
+        if _loops_back():
+            return
+    raise AssertionError("LCM multicast does not loop back here: run `ip route add 239.0.0.0/8 dev lo` as root")
+
+
+def _loops_back() -> bool:
+    import lcm
+
+    url = private_url()
+    try:
+        lc = lcm.LCM(url)
+    except Exception:
+        return False
+    got: list[bytes] = []
+    lc.subscribe("DANY_SELF_TEST", lambda _, data: got.append(data))
+    lc.publish("DANY_SELF_TEST", b"ping")
+    deadline = time.time() + 1.0
+    while not got and time.time() < deadline:
+        if select.select([lc.fileno()], [], [], 0.05)[0]:
+            lc.handle()
+    return bool(got)

@@ -18,6 +18,8 @@ import pytest
 from tests.conftest import ROOT, TEST_FMU_DIR
 from tests.cosim_helpers import dany, one_error_line, write_file
 
+pytestmark = pytest.mark.usefixtures("lcm_multicast")  # LCM multicast loops back (conftest)
+
 # A port of its own: other LCM processes on this machine (other tests, a running robot) stay apart.
 URL = f"udpm://239.255.76.67:{20000 + os.getpid() % 20000}?ttl=0"
 REPORT_WITHIN = 0.5  # s from a node's death to the launcher's line about it

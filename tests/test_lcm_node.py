@@ -19,6 +19,8 @@ from tests.conftest import FMU_DIR, ROOT, TEST_FMU_DIR
 from tests.cosim_helpers import dany, one_error_line, write_file
 from tests.lcm_helpers import Recorder, dany_process, private_url
 
+pytestmark = pytest.mark.usefixtures("lcm_multicast")  # LCM multicast loops back (conftest)
+
 SAMPLER = (TEST_FMU_DIR / "sampler.fmu").as_posix()
 
 # The sampler test FMU reports the size and start of each step it is given and the input it saw.

@@ -22,6 +22,8 @@ from tests.conftest import ROOT
 from tests.cosim_helpers import dany
 from tests.lcm_helpers import Recorder, dany_process, private_url
 
+pytestmark = pytest.mark.usefixtures("lcm_multicast")  # LCM multicast loops back (conftest)
+
 WALK = 23.0  # s: the 22 s of scenarios/walk_balance.toml and a margin
 MISS_ALLOWANCE = 0.01
 NODES = ("fuzzy", "robot", "kinematics", "pendulum", "servo", "gait")

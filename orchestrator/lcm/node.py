@@ -220,6 +220,14 @@ class Node:
                 if self.pending:
                     return
 
+    def _drain(self) -> None:
+        """Handle every message already waiting, without blocking."""
+        select_, fd, handle = select.select, self.fd, self.lc.handle
+        for _ in range(QUEUE_CAPACITY):
+            if not select_([fd], [], [], 0)[0]:
+                return
+            handle()
+
     def check_inputs(self, now: float) -> bool:
         """Update the stale flags and the state; False when a stale input stops the steps."""
         stopped = False
@@ -415,6 +423,7 @@ class Node:
             # Further behind than MAX_CATCH_UP ticks, the rest are merged into one step.
             merged = max(0, behind - MAX_CATCH_UP)
             for i in range(behind - merged + 1):
+                self._drain()  # the inputs as fresh as they are now (also between catch-up ticks)
                 sample = utime_now()
                 if self.check_inputs(perf()):
                     if not self._step(merged + 1 if i == 0 else 1):
