@@ -124,7 +124,8 @@ def ensure_multicast() -> None:
     if _loops_back():
         return
     if os.geteuid() == 0:
-        subprocess.run(["ip", "route", "add", "239.0.0.0/8", "dev", "lo"], capture_output=True, check=False)
+        for command in (["ip", "link", "set", "lo", "up"], ["ip", "route", "add", "239.0.0.0/8", "dev", "lo"]):
+            subprocess.run(command, capture_output=True, check=False)
         if _loops_back():
             return
     raise AssertionError("LCM multicast does not loop back here: run `ip route add 239.0.0.0/8 dev lo` as root")
