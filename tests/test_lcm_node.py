@@ -13,6 +13,7 @@ import time
 from collections.abc import Callable, Iterator
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from tests.conftest import FMU_DIR, ROOT, TEST_FMU_DIR
@@ -448,3 +449,95 @@ def test_url_from_environment(tmp_path: Path, url: str, recorder: Recorder) -> N
         proc.send_signal(signal.SIGTERM)
         proc.communicate(timeout=10)
     assert proc.returncode == 0
+
+
+COUNTER_MAP = f"""
+[node]
+name = "counter"
+period = 0.01
+[fmu]
+path = "{(TEST_FMU_DIR / 'counter.fmu').as_posix()}"
+[[subscribe]]
+channel = "INCREMENT"
+type = "heartbeat_t"
+inputs = {{ increment = "deadline_misses" }}
+[[publish]]
+channel = "COUNT"
+type = "heartbeat_t"
+fields = {{ steps = "count", stale_inputs = "increment" }}   # an output, and an input echoed
+[[publish]]
+channel = "EVEN"
+type = "estop_t"
+fields = {{ engaged = "!odd" }}
+set = {{ reason = "even" }}
+"""
+
+
+def test_negated_boolean_and_echoed_input(start_node: Callable[..., NodeProcess], recorder: Recorder) -> None:
+    from orchestrator.lcm.types import package
+
+    start_node(COUNTER_MAP, name="counter")
+    time.sleep(0.2)
+    msg = package().heartbeat_t()
+    msg.deadline_misses = 3  # the counter now counts in threes
+    recorder.publish("INCREMENT", msg.encode())
+    time.sleep(0.3)
+    counts = recorder.decoded("COUNT")
+    evens = recorder.decoded("EVEN")
+    n = min(len(counts), len(evens))
+    assert n > 30
+    for c, e in zip(counts[:n], evens[:n], strict=True):
+        assert e.engaged == (c.steps % 2 == 0) and e.reason == "even"  # engaged = not odd
+    echoed = [c.stale_inputs for c in counts]
+    assert echoed[0] == 1 and echoed[-1] == 3  # the increment as set for each step
+    later = [c for c in counts if c.stale_inputs == 3]
+    assert [b.steps - a.steps for a, b in zip(later, later[1:], strict=False)] == [3] * (len(later) - 1)
+
+
+def test_phase_places_the_ticks_in_the_period(start_node: Callable[..., NodeProcess], recorder: Recorder) -> None:
+    """Two periodic nodes at 100 Hz on the shared grid, phase 0 and 0.5: their ticks stay half a
+    period apart (CLOCK_MONOTONIC, the clock of time.perf_counter on Linux)."""
+    start_node(PERIODIC.replace('name = "sampler"', 'name = "a"'), name="a")
+    start_node(PERIODIC.replace('name = "sampler"', 'name = "b"').replace("period = 0.01", "period = 0.01\nphase = 0.5")
+               .replace('"OUT_TIME"', '"OUT_B"').replace('"OUT_U"', '"OUT_BU"'), name="b")
+    time.sleep(1.0)
+    period = 0.01
+    # publication times on the wall clock: their offset within the period, as a fraction
+    a = np.array([m.utime for m in recorder.decoded("OUT_TIME")[-50:]]) * 1e-6
+    b = np.array([m.utime for m in recorder.decoded("OUT_B")[-50:]]) * 1e-6
+    shift = ((np.median(b % period) - np.median(a % period)) / period) % 1.0
+    assert shift == pytest.approx(0.5, abs=0.1)
+
+
+def test_realtime_settings_and_their_fallback(monkeypatch: pytest.MonkeyPatch) -> None:
+    import os
+
+    from orchestrator.lcm.realtime import TRIGGERED_PRIORITY, Realtime
+
+    def refuse(*_: object) -> None:
+        raise PermissionError(1, "Operation not permitted")
+
+    monkeypatch.setattr(os, "sched_setscheduler", refuse)
+    real_open = os.open
+
+    def open_(path: str, *args: int) -> int:
+        return refuse() if path == "/dev/cpu_dma_latency" else real_open(path, *args)  # type: ignore[func-returns-value]
+
+    monkeypatch.setattr(os, "open", open_)
+    rt = Realtime()
+    rt.enter()
+    assert rt.warnings == ["no SCHED_FIFO (Operation not permitted): normal scheduling",
+                           "no /dev/cpu_dma_latency (Operation not permitted): CPUs may idle deeply"]
+    rt.leave()
+    monkeypatch.undo()
+    if os.geteuid() != 0:
+        pytest.skip("SCHED_FIFO needs root or CAP_SYS_NICE")
+    before = os.sched_getscheduler(0), os.sched_getparam(0)
+    rt = Realtime()
+    try:
+        rt.enter(TRIGGERED_PRIORITY)
+        assert rt.warnings == []
+        assert os.sched_getscheduler(0) == os.SCHED_FIFO and os.sched_getparam(0).sched_priority == TRIGGERED_PRIORITY
+    finally:
+        rt.leave()
+        os.sched_setscheduler(0, before[0], before[1])
