@@ -6,6 +6,7 @@ VENV := .venv
 PY := $(VENV)/bin/python
 BUILD := build
 STAMP := $(VENV)/.installed
+IDENTIFY_STAMP := $(VENV)/.installed-identify
 GENERATOR := $(shell command -v ninja >/dev/null 2>&1 && echo "-G Ninja")
 
 .PHONY: all venv build demo test bench lint clean
@@ -17,6 +18,11 @@ venv: $(STAMP)
 $(STAMP): pyproject.toml
 	@test -x $(PY) || $(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install -q --disable-pip-version-check -e '.[dev]'
+	@touch $@
+
+# torch, for the identification trainers and their tests (once; the CPU is all they use).
+$(IDENTIFY_STAMP): pyproject.toml $(STAMP)
+	$(PY) -m pip install -q --disable-pip-version-check -e '.[dev,identify]'
 	@touch $@
 
 $(BUILD)/CMakeCache.txt: $(STAMP)
@@ -40,7 +46,7 @@ demo: build
 lint: $(STAMP)
 	$(PY) -m ruff check orchestrator tests bench
 
-test: build lint
+test: build lint $(IDENTIFY_STAMP)
 	$(PY) -m pytest -q
 
 bench: build
