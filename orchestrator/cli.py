@@ -67,6 +67,27 @@ def _parser() -> argparse.ArgumentParser:
                       help="SCHED_FIFO and a zero wake-up latency request (needs root or CAP_SYS_NICE; "
                            "falls back with a warning)")
 
+    identify = commands.add_parser("identify", help="identify the lateral ZMP dynamics (NARX) from a result CSV",
+                                   description="Train NARX networks of the lateral ZMP on recorded data "
+                                               "(docs/identification.md); write their weights files and a report.")
+    identify.add_argument("data", type=Path, metavar="DATA.csv")
+    identify.add_argument("--input", default="gait.balance.M", help="the plant input column (default: gait.balance.M, "
+                                                                    "the M the gait applies)")
+    identify.add_argument("--output", default="robot.zmp_ctrl.y", help="the ZMP column (default: robot.zmp_ctrl.y)")
+    identify.add_argument("--sample-time", type=float, default=None, metavar="TS",
+                          help="resample to TS s (a whole multiple of the file's step); default: the file's step")
+    identify.add_argument("--algorithms", default="lm", metavar="A,B",
+                          help="trainers: lm, rp, scg, bfgs, oss (default: lm)")
+    identify.add_argument("--heldout", type=Path, default=None, metavar="CSV",
+                          help="a walk the free-run NRMSE is measured on (default: the data's test block)")
+    identify.add_argument("--hidden", type=int, default=10, help="hidden neurons (default 10)")
+    identify.add_argument("--epochs", type=int, default=1000, help="maximum epochs (default 1000)")
+    identify.add_argument("--split", choices=("blocks", "random"), default="blocks",
+                          help="train/validation/test 70/15/15 in time blocks (default) or at random")
+    identify.add_argument("--seed", type=int, default=0, help="initial weights and random split (default 0)")
+    identify.add_argument("-o", "--output-dir", type=Path, default=Path("models"), metavar="DIR",
+                          help="directory for the weights files and the report (default: models)")
+
     launch = commands.add_parser("launch", help="start and supervise a set of LCM nodes", description=(
         "Start the nodes of a launch file (docs/launch.md) as supervised processes and show their status."))
     from orchestrator.lcm.launch import add_arguments  # argparse only; lcm is imported when it runs
@@ -86,6 +107,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             return _animate(args)
         if args.command == "node":
             return _node(args)
+        if args.command == "identify":
+            return _identify(args)
         if args.command == "launch":
             from orchestrator.lcm.launch import main as launch_main
 
@@ -100,6 +123,25 @@ def main(argv: Sequence[str] | None = None) -> int:
     except BrokenPipeError:  # e.g. `dany info X.fmu | head`
         sys.stdout = open(os.devnull, "w")  # noqa: SIM115 (keeps the interpreter from failing at exit)
         return 0
+
+
+def _identify(args: argparse.Namespace) -> int:
+    from orchestrator.identify.run import identify
+
+    if args.hidden < 1:
+        raise DanyError(f"--hidden: must be a positive number of neurons, got {args.hidden}")
+    if args.epochs < 1:
+        raise DanyError(f"--epochs: must be a positive number, got {args.epochs}")
+    algorithms = [a.strip() for a in args.algorithms.split(",") if a.strip()]
+    if not algorithms:
+        raise DanyError("--algorithms: name at least one of lm, rp, scg, bfgs, oss")
+    trained, report = identify(args.data, args.input, args.output, args.output_dir, algorithms, args.sample_time,
+                               args.heldout, args.hidden, args.epochs, args.split, args.seed)
+    for t in trained:
+        print(f"{t.name}: {t.result.epochs} epochs ({t.result.stop_reason}), validation MSE {t.mse[1]:.3g}, "
+              f"free-run NRMSE {t.free_run_nrmse:.2%}, {t.weights}")
+    print(f"wrote {report}")
+    return 0
 
 
 def _node(args: argparse.Namespace) -> int:

@@ -1,0 +1,185 @@
+"""`dany identify DATA`: identify the lateral ZMP dynamics from a result CSV (docs/identification.md).
+
+The recording is read as a uniform series, turned into series-parallel regressors, split in time blocks
+(or at random), scaled with mapminmax fitted on the training rows, and trained with each chosen algorithm
+from the same Nguyen-Widrow initial weights. Every network is written as a `dany-narx` weights file; the
+one with the lowest validation MSE is the selected model (`narx.weights`). The report compares them with
+a linear ARX model on the same regressors, in one-step MSE and in free run (parallel mode) on held-out
+data. torch is imported here only, when the command runs."""
+
+from __future__ import annotations
+
+import importlib
+import resource
+import shutil
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from orchestrator.errors import DanyError
+from orchestrator.identify.arx import Arx, nrmse
+from orchestrator.identify.data import REGRESSORS, MapMinMax, Series, load_series, regressors, split
+
+# name -> (module, trainer function, options class), MATLAB's training function names
+TRAINERS = {
+    "lm": ("trainlm", "trainlm", "LmOptions"),
+    "rp": ("trainrp", "trainrp", "RpOptions"),
+    "scg": ("trainscg", "trainscg", "ScgOptions"),
+    "bfgs": ("trainbfg", "trainbfg", "BfgOptions"),
+    "oss": ("trainoss", "trainoss", "OssOptions"),
+}
+SELECTION = "lowest validation MSE (one-step, scaled)"
+
+
+@dataclass
+class Trained:
+    name: str
+    result: Any  # training.TrainResult
+    mse: tuple[float, float, float]  # train, validation, test (scaled)
+    free_run_nrmse: float
+    peak_rss_mb: float
+    weights: Path
+
+
+def trainer(name: str) -> tuple[Any, Any]:
+    if name not in TRAINERS:
+        raise DanyError(f"--algorithms: unknown algorithm '{name}' (expected some of: {', '.join(TRAINERS)})")
+    module, function, options = TRAINERS[name]
+    try:
+        mod = importlib.import_module(f"orchestrator.identify.{module}")
+    except ModuleNotFoundError:
+        raise DanyError(f"--algorithms: '{name}' ({module}) is not available in this version") from None
+    return getattr(mod, function), getattr(mod, options)
+
+
+def free_run(net: Any, w: Any, series: Series, inputs: MapMinMax, output: MapMinMax) -> np.ndarray:
+    """zmp(2 .. N-1) of the network fed with the recorded M only (its own zmp fed back)."""
+    m = series.m
+    return net.simulate(w, m[2:], inputs, output, zmp_init=float(series.zmp[1]), m_init=(float(m[1]), float(m[0])))
+
+
+def identify(data: Path, input_column: str, output_column: str, out: Path, algorithms: list[str],
+             sample_time: float | None = None, heldout: Path | None = None, hidden: int = 10, epochs: int = 1000,
+             split_mode: str = "blocks", seed: int = 0, plots: bool = True) -> tuple[list[Trained], Path]:
+    import torch
+
+    from orchestrator.identify.export import write_weights
+    from orchestrator.identify.network import Narx, scaled_pairs
+    from orchestrator.identify.training import TrainData, mse
+
+    trainers = {name: trainer(name) for name in algorithms}
+    series = load_series(data, input_column, output_column, sample_time)
+    held = load_series(heldout, input_column, output_column, series.sample_time) if heldout is not None else None
+    x, y = regressors(series.m, series.zmp)
+    parts = split(len(y), mode=split_mode, seed=seed)
+    inputs = MapMinMax.fit(x[parts.train], names=list(REGRESSORS))
+    output = MapMinMax.fit(y[parts.train], names=["zmp(k)"])
+    data_s = TrainData.from_split(*scaled_pairs(x, y, inputs, output), parts)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as e:
+        raise DanyError(f"-o: cannot create {out}: {e.strerror or e}") from None
+
+    target = held if held is not None else series
+    measured = target.zmp[2:]
+    evaluate = slice(None) if held is not None else parts.test  # the held-out walk, or the test block
+
+    arx = Arx.fit(x[parts.train], y[parts.train])
+    arx_nrmse = nrmse(measured[evaluate], arx.simulate(target.m, float(target.zmp[1]))[evaluate])
+    net = Narx(hidden)
+    w0 = net.initnw(seed)
+    trained: list[Trained] = []
+    for name, (train, options) in trainers.items():
+        print(f"training {name} ({TRAINERS[name][1]}, 4-{hidden}-1, up to {epochs} epochs) ...", file=sys.stderr,
+              flush=True)
+        result = train(net, w0.clone(), data_s, options(epochs=epochs))
+        peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+        w = result.weights
+        path = out / f"{name}.weights"
+        write_weights(path, net, w, inputs, output, series.sample_time,
+                      f"NARX 4-{hidden}-1 trained by {TRAINERS[name][1]} on {data.name} ({input_column} -> "
+                      f"{output_column}), {split_mode} split, seed {seed}; {result.stop_reason}")
+        simulated = free_run(net, w, target, inputs, output)
+        errors = tuple(mse(net, w, part) for part in (data_s.train, data_s.validation, data_s.test))
+        trained.append(Trained(name, result, errors, nrmse(measured[evaluate], simulated[evaluate]), peak, path))
+        print(f"  {name}: {result.epochs} epochs, {result.stop_reason} {result.wall_time:.2f} s", file=sys.stderr)
+    best = min(trained, key=lambda t: t.mse[1] if np.isfinite(t.mse[1]) else t.mse[0])
+    shutil.copyfile(best.weights, out / "narx.weights")
+    images: list[Path] = []
+    if plots:
+        images = _plots(trained, best, target, measured, arx, net, inputs, output, out)
+    report = out / "report.md"
+    report.write_text(_report(series, held, parts, trained, best, arx, arx_nrmse, hidden, split_mode, seed,
+                              images, torch.__version__), encoding="utf-8")
+    return trained, report
+
+
+def _plots(trained: list[Trained], best: Trained, target: Series, measured: np.ndarray, arx: Arx, net: Any,
+           inputs: MapMinMax, output: MapMinMax, out: Path) -> list[Path]:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(8, 4.5))
+    for t in trained:
+        ax.semilogy(t.result.history.train, label=f"{t.name} (train)")
+    ax.set_xlabel("epoch")
+    ax.set_ylabel("MSE (scaled)")
+    ax.set_title("convergence")
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend()
+    convergence = out / "convergence.png"
+    fig.savefig(convergence, dpi=110, bbox_inches="tight")
+    plt.close(fig)
+
+    t = target.time[2:]
+    fig, ax = plt.subplots(figsize=(10, 4.5))
+    ax.plot(t, measured * 1e3, color="black", lw=1.2, label="measured ZMP")
+    ax.plot(t, free_run(net, best.result.weights, target, inputs, output) * 1e3, lw=1.0,
+            label=f"network ({best.name}), free run")
+    ax.plot(t, arx.simulate(target.m, float(target.zmp[1])) * 1e3, lw=0.8, alpha=0.7, label="ARX, free run")
+    ax.set_xlabel("time [s]")
+    ax.set_ylabel("lateral ZMP [mm]")
+    ax.set_title("measured ZMP against the network's (parallel mode)")
+    ax.grid(True, alpha=0.3)
+    ax.legend()
+    freerun = out / "free_run.png"
+    fig.savefig(freerun, dpi=110, bbox_inches="tight")
+    plt.close(fig)
+    return [convergence, freerun]
+
+
+def _report(series: Series, held: Series | None, parts: Any, trained: list[Trained], best: Trained, arx: Arx,
+            arx_nrmse: float, hidden: int, split_mode: str, seed: int, images: list[Path], torch_version: str) -> str:
+    where = f"the held-out walk {held.path}" if held is not None else "the test block of the data"
+    lines = [
+        "# Identification report",
+        "",
+        f"- data: {series.path} ({series.input_column} -> {series.output_column}), {len(series.m)} samples at "
+        f"{series.sample_time:g} s",
+        f"- regressors M(k), M(k-1), M(k-2), zmp(k-1) -> zmp(k); network 4-{hidden}-1, tanh / linear, Nguyen-Widrow "
+        f"initial weights (seed {seed}), float64 on the CPU (torch {torch_version})",
+        f"- split: {split_mode}, train / validation / test = {len(parts.train)} / {len(parts.validation)} / "
+        f"{len(parts.test)} rows",
+        f"- free run (parallel mode) evaluated on {where}; NRMSE = RMSE / (max - min) of the measured ZMP",
+        f"- selected: **{best.name}** ({SELECTION}), written as `narx.weights`",
+        "",
+        "| model | epochs | stop | wall time [s] | peak RSS [MB] | MSE train | MSE validation | MSE test | "
+        "free-run NRMSE |",
+        "| --- | --- | --- | --- | --- | --- | --- | --- | --- |",
+    ]
+    for t in trained:
+        r = t.result
+        lines.append(f"| {t.name} | {r.epochs} | {r.stop_reason} | {r.wall_time:.2f} | {t.peak_rss_mb:.0f} | "
+                     f"{t.mse[0]:.3g} | {t.mse[1]:.3g} | {t.mse[2]:.3g} | {t.free_run_nrmse:.2%} |")
+    b0, b1, b2, a = arx.coefficients
+    lines.append(f"| ARX (least squares) | - | - | - | - | - | - | - | {arx_nrmse:.2%} |")
+    lines += ["", f"ARX: zmp(k) = {a:.4g} zmp(k-1) + {b0:.4g} M(k) + {b1:.4g} M(k-1) + {b2:.4g} M(k-2) + "
+                  f"{arx.intercept:.3g} (static gain {(b0 + b1 + b2) / (1 - a):.4g} m/rad)", ""]
+    lines += [f"![{p.stem}]({p.name})" for p in images]
+    return "\n".join(lines) + "\n"
+
