@@ -30,14 +30,17 @@ def test_identify_writes_models_and_report(tmp_path: Path) -> None:
     data = tmp_path / "rec.csv"
     write_recording(data)
     out = tmp_path / "models"
-    proc = dany("identify", data, "--algorithms", "lm", "--epochs", "60", "-o", out)
+    proc = dany("identify", data, "--algorithms", "lm,rp,scg,bfgs,oss", "--epochs", "60", "-o", out)
     assert proc.returncode == 0, proc.stderr
     assert "Traceback" not in proc.stderr
-    assert (out / "lm.weights").is_file() and (out / "narx.weights").is_file()
-    assert (out / "narx.weights").read_text() == (out / "lm.weights").read_text()
+    for name in ("lm", "rp", "scg", "bfgs", "oss"):
+        assert (out / f"{name}.weights").is_file()
+        assert f"| {name} | " in (out / "report.md").read_text()
+    selected = (out / "report.md").read_text().split("selected: **")[1].split("**")[0]
+    assert (out / "narx.weights").read_text() == (out / f"{selected}.weights").read_text()
     assert (out / "lm.weights").read_text().startswith("format = dany-narx\nversion = 1\n")
     report = (out / "report.md").read_text()
-    assert "selected: **lm**" in report and "| ARX (least squares) |" in report
+    assert "| ARX (least squares) |" in report
     # the ARX baseline recovers the known plant (the data are noise-free and exactly ARX)
     assert f"zmp(k) = {A:.4g} zmp(k-1)" in report
     assert (out / "convergence.png").is_file() and (out / "free_run.png").is_file()
