@@ -37,7 +37,7 @@ from orchestrator.identify.training import (  # noqa: E402
 )
 from orchestrator.identify.trainlm import LmOptions, trainlm  # noqa: E402
 from orchestrator.identify.trainoss import OssOptions, oss_direction, trainoss  # noqa: E402
-from tests.test_identify_network import Problem, held_levels, linear_arx, nonlinear  # noqa: E402
+from tests.identify_problems import Problem, held_levels, linear_arx, nonlinear  # noqa: E402
 
 Tensor = torch.Tensor
 Function = Callable[[Tensor], Tensor]

@@ -29,37 +29,13 @@ from orchestrator.identify.training import (  # noqa: E402
 from orchestrator.identify.trainlm import LmOptions, trainlm  # noqa: E402
 from orchestrator.identify.trainrp import RpOptions, mse_and_gradient, rprop_step, trainrp  # noqa: E402
 from orchestrator.identify.trainscg import ScgOptions, ScgState, scg_iteration, trainscg  # noqa: E402
+from tests.identify_problems import held_levels, linear_arx, nonlinear  # noqa: E402
 
 Trainer = Callable[..., TrainResult]
 TRAINERS = [pytest.param(trainrp, RpOptions, id="trainrp"), pytest.param(trainscg, ScgOptions, id="trainscg")]
 
 
 # -- problems with a known structure (as in tests/test_identify_network.py) -------------------------------------
-
-def held_levels(rng: np.random.Generator, n: int, amplitude: float) -> np.ndarray:
-    """Random levels in [-amplitude, amplitude] held for 1-14 samples: a PRBS-like excitation."""
-    levels: list[float] = []
-    while len(levels) < n:
-        levels += [rng.uniform(-amplitude, amplitude)] * int(rng.integers(1, 15))
-    return np.array(levels[:n])
-
-
-def linear_arx(m: np.ndarray) -> np.ndarray:
-    """zmp(k) = 0.7 zmp(k-1) - 0.05 M(k) - 0.02 M(k-1) - 0.01 M(k-2), from rest."""
-    zmp = np.zeros(len(m))
-    for k in range(2, len(m)):
-        zmp[k] = 0.7 * zmp[k - 1] - 0.05 * m[k] - 0.02 * m[k - 1] - 0.01 * m[k - 2]
-    return zmp
-
-
-def nonlinear(m: np.ndarray) -> np.ndarray:
-    """The linear system plus a saturating feedback and a quadratic input term."""
-    zmp = np.zeros(len(m))
-    for k in range(2, len(m)):
-        zmp[k] = (0.7 * zmp[k - 1] - 0.05 * m[k] - 0.02 * m[k - 1] - 0.01 * m[k - 2]
-                  + 0.006 * np.tanh(20 * zmp[k - 1]) - 0.05 * m[k] ** 2)
-    return zmp
-
 
 def problem(m: np.ndarray, zmp: np.ndarray) -> TrainData:
     x, y = regressors(m, zmp)
