@@ -17,6 +17,7 @@ BENCHES: list[list[str]] = [
     [sys.executable, str(ROOT / "bench" / "bench_orchestrator.py")],
     [sys.executable, str(ROOT / "bench" / "bench_walk.py")],
     [sys.executable, str(ROOT / "bench" / "bench_fuzzy.py")],  # runs build/bench/bench_fuzzy, then scikit-fuzzy
+    [sys.executable, str(ROOT / "bench" / "bench_identify.py")],
     [sys.executable, str(ROOT / "bench" / "bench_lcm.py")],  # the LCM loop at 500 Hz for 60 s, then its floors
 ]
 
