@@ -263,9 +263,9 @@ class Master:
         if self.results is None:
             return
         row = self.results.next_row()
-        row[0] = t
         for cols, array, sel in self._gathers:
             row[cols] = array[sel]
+        row[0] = t  # last: a row without its time is one a Ctrl-C interrupted (ResultBuffer.next_row)
 
     def _plan(self, k: int) -> list[tuple[_Fmu, int, float, bool]]:
         """Who does what at tick k: (fmu, the ticks it steps over or 0, its step size, whether
@@ -332,9 +332,9 @@ class Master:
                     return k, ended[0].name, self._end_early(ended[1])
                 if next_row is not None and ((k + 1) % record_every == 0 or k + 1 == ticks):
                     row = next_row()
-                    row[0] = start + (k + 1) / rate if rate else start + (k + 1) * step
                     for cols, array, sel in gathers:
                         row[cols] = array[sel]
+                    row[0] = start + (k + 1) / rate if rate else start + (k + 1) * step  # last (see _record)
                 if progress is not None and k % every == 0:
                     progress(t)
         except KeyboardInterrupt:

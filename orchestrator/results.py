@@ -7,6 +7,7 @@ left, so whatever happens to the run, the file holds every row recorded until th
 from __future__ import annotations
 
 import ctypes
+import os
 from collections.abc import Callable, Sequence
 from functools import cache
 from pathlib import Path
@@ -34,10 +35,13 @@ class ResultBuffer:
         self._flushed_time: float | None = None
 
     def next_row(self) -> np.ndarray:
-        """The next row to fill: column 0 is the time, then one column per name."""
+        """The next row to fill: column 0 is the time, then one column per name. Fill the time last:
+        until it is set (it starts as NaN) the row counts as unfinished, and a flush leaves it out (a
+        Ctrl-C that lands while the row is being filled loses that row only, never writes a half one)."""
         if self._n == len(self._block):
             self.flush()
         row = self._block[self._n]
+        row[0] = np.nan
         self._n += 1
         self.rows += 1
         return row
@@ -45,15 +49,24 @@ class ResultBuffer:
     @property
     def last_time(self) -> float | None:
         """Time of the last recorded row (None before the first)."""
-        return float(self._block[self._n - 1, 0]) if self._n else self._flushed_time
+        if self._n and not np.isnan(self._block[self._n - 1, 0]):
+            return float(self._block[self._n - 1, 0])
+        return float(self._block[self._n - 2, 0]) if self._n > 1 else self._flushed_time
 
     def flush(self) -> None:
+        if self._n and np.isnan(self._block[self._n - 1, 0]):  # an unfinished last row
+            self._n -= 1
+            self.rows -= 1
         if self._n:
             for observe in self.observers:
                 observe(self._block[: self._n])
             self._write(self._block[: self._n])
             self._flushed_time = float(self._block[self._n - 1, 0])
         self._n = 0
+        self._written()
+
+    def _written(self) -> None:
+        """The block handed to _write is counted as written (the rows are cleared)."""
 
     def _write(self, rows: np.ndarray) -> None:
         pass
@@ -79,6 +92,12 @@ class CsvWriter(ResultBuffer):
         self._file.write(",".join(_quote(n) for n in ["time", *self.names]) + "\n")
         self._whole = np.array(self.whole, dtype=np.uint8)
         self._text = ctypes.create_string_buffer(block_rows * len(self.whole) * MAX_CHARS)
+        self._file.flush()
+        # A Ctrl-C (KeyboardInterrupt, raised between two bytecodes) can land after a block's bytes
+        # went out but before the block is counted as written: then the file already ends where
+        # the block was to end, and close() must not write it again.
+        self._end = os.fstat(self._file.fileno()).st_size  # bytes on disk after the last block
+        self._inflight: int | None = None  # where the file ends once the block being written is out
 
     def _write(self, rows: np.ndarray) -> None:
         # The shortest text that reads back to the same double (as Python's repr), whole-number
@@ -88,13 +107,22 @@ class CsvWriter(ResultBuffer):
                            len(self._text))
         if n == 0 and rows.size:
             raise RuntimeError("result row formatting overflowed its buffer")
+        self._inflight = self._end + n
         self._file.write(self._text.raw[:n].decode("ascii"))
         self._file.flush()
+
+    def _written(self) -> None:
+        if self._inflight is not None:
+            self._end, self._inflight = self._inflight, None
 
     def close(self) -> None:
         if self._file.closed:
             return
         try:
+            if self._inflight is not None:  # a write was interrupted: was the block written?
+                self._file.flush()
+                if os.fstat(self._file.fileno()).st_size == self._inflight:
+                    self._n, self._end, self._inflight = 0, self._inflight, None
             self.flush()
         finally:
             self._file.close()

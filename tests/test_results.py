@@ -69,3 +69,30 @@ def test_buffer_without_file() -> None:
     for k in range(5):
         buffer.next_row()[:] = [k, 0]
     assert buffer.rows == 5 and buffer.last_time == 4.0
+
+
+def test_ctrl_c_during_a_block_write_neither_loses_nor_repeats_rows(tmp_path: Path) -> None:
+    """A Ctrl-C that lands right after a block's bytes went out, before the block counts as written:
+    the close() that follows does not write it again (before, the block could be written twice)."""
+    import os
+    import signal
+
+    from orchestrator.results import CsvWriter
+
+    path = tmp_path / "r.csv"
+    writer = CsvWriter(path, ["a.x"], [False], block_rows=4)
+    write = writer._write
+
+    def write_then_interrupt(rows: np.ndarray) -> None:
+        write(rows)
+        os.kill(os.getpid(), signal.SIGINT)  # the Ctrl-C, right after the bytes went out
+
+    writer._write = write_then_interrupt  # type: ignore[method-assign]
+    with pytest.raises(KeyboardInterrupt):
+        for k in range(10):
+            row = writer.next_row()
+            row[1], row[0] = 2.0 * k, k  # the time last, as the master fills rows
+    writer._write = write  # type: ignore[method-assign]
+    writer.close()
+    times = [float(line.split(",")[0]) for line in path.read_text().splitlines()[1:]]
+    assert times == [0.0, 1.0, 2.0, 3.0]  # the first block, once; the row being begun when interrupted is left out
