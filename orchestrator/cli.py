@@ -126,6 +126,10 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 
 def _identify(args: argparse.Namespace) -> int:
+    import importlib.util
+
+    if importlib.util.find_spec("torch") is None:
+        raise DanyError("dany identify needs torch: .venv/bin/pip install -e '.[identify]' (make test installs it)")
     from orchestrator.identify.run import identify
 
     if args.hidden < 1:
