@@ -40,7 +40,7 @@ def test_identify_writes_models_and_report(tmp_path: Path) -> None:
     assert (out / "narx.weights").read_text() == (out / f"{selected}.weights").read_text()
     assert (out / "lm.weights").read_text().startswith("format = dany-narx\nversion = 1\n")
     report = (out / "report.md").read_text()
-    assert "| ARX (least squares) |" in report
+    assert "| ARX (least squares) |" in report and "What limits the fit:" in report
     # the ARX baseline recovers the known plant (the data are noise-free and exactly ARX)
     assert f"zmp(k) = {A:.4g} zmp(k-1)" in report
     assert (out / "convergence.png").is_file() and (out / "free_run.png").is_file()
@@ -61,3 +61,19 @@ def test_identify_bad_arguments(tmp_path: Path, args: list[str], expected: str) 
     proc = dany("identify", data, *args, "-o", tmp_path / "m")
     assert proc.returncode == 2
     assert expected in one_error_line(proc)
+
+
+def test_low_pass_is_a_first_order_filter() -> None:
+    """The smoothing filter against its difference equation by hand: y(k) = a y(k-1) + (1 - a) x(k),
+    a = exp(-Ts / tau), starting at rest on the first sample."""
+    from orchestrator.identify.run import SMOOTHING, low_pass
+
+    ts = 0.02
+    a = np.exp(-ts / SMOOTHING)
+    x = np.array([1.0, 1.0, 3.0, -2.0, 0.5])
+    y, prev = [], x[0]
+    for v in x:
+        prev = a * prev + (1 - a) * v
+        y.append(prev)
+    assert low_pass(x, ts) == pytest.approx(y, abs=1e-15)
+    assert low_pass(np.full(50, 0.7), ts) == pytest.approx(np.full(50, 0.7))  # a constant passes unchanged

@@ -32,6 +32,21 @@ TRAINERS = {
     "oss": ("trainoss", "trainoss", "OssOptions"),
 }
 SELECTION = "lowest validation MSE (one-step, scaled)"
+SMOOTHING = 0.1  # s: the time constant of the low-pass both signals get for the smoothed NRMSE
+
+
+def low_pass(x: np.ndarray, sample_time: float) -> np.ndarray:
+    """A first-order low-pass (time constant SMOOTHING), run forward from the first sample: what is
+    left of the ZMP once the virtual robot's servo chatter (faster than ~50 ms) is filtered out."""
+    from scipy.signal import lfilter
+
+    a = float(np.exp(-sample_time / SMOOTHING))
+    y, _ = lfilter([1 - a], [1, -a], x, zi=[a * x[0]])
+    return y
+
+
+def smoothed_nrmse(measured: np.ndarray, simulated: np.ndarray, sample_time: float) -> float:
+    return nrmse(low_pass(measured, sample_time), low_pass(simulated, sample_time))
 
 
 @dataclass
@@ -40,6 +55,7 @@ class Trained:
     result: Any  # training.TrainResult
     mse: tuple[float, float, float]  # train, validation, test (scaled)
     free_run_nrmse: float
+    smoothed_nrmse: float  # both signals low-passed first (SMOOTHING)
     peak_rss_mb: float
     weights: Path
 
@@ -88,7 +104,9 @@ def identify(data: Path, input_column: str, output_column: str, out: Path, algor
     evaluate = slice(None) if held is not None else parts.test  # the held-out walk, or the test block
 
     arx = Arx.fit(x[parts.train], y[parts.train])
-    arx_nrmse = nrmse(measured[evaluate], arx.simulate(target.m, float(target.zmp[1]))[evaluate])
+    arx_run = arx.simulate(target.m, float(target.zmp[1]))
+    arx_nrmse = (nrmse(measured[evaluate], arx_run[evaluate]),
+                 smoothed_nrmse(measured[evaluate], arx_run[evaluate], target.sample_time))
     net = Narx(hidden)
     w0 = net.initnw(seed)
     trained: list[Trained] = []
@@ -104,7 +122,8 @@ def identify(data: Path, input_column: str, output_column: str, out: Path, algor
                       f"{output_column}), {split_mode} split, seed {seed}; {result.stop_reason}")
         simulated = free_run(net, w, target, inputs, output)
         errors = tuple(mse(net, w, part) for part in (data_s.train, data_s.validation, data_s.test))
-        trained.append(Trained(name, result, errors, nrmse(measured[evaluate], simulated[evaluate]), peak, path))
+        trained.append(Trained(name, result, errors, nrmse(measured[evaluate], simulated[evaluate]),
+                               smoothed_nrmse(measured[evaluate], simulated[evaluate], target.sample_time), peak, path))
         print(f"  {name}: {result.epochs} epochs, {result.stop_reason} {result.wall_time:.2f} s", file=sys.stderr)
     best = min(trained, key=lambda t: t.mse[1] if np.isfinite(t.mse[1]) else t.mse[0])
     shutil.copyfile(best.weights, out / "narx.weights")
@@ -153,8 +172,20 @@ def _plots(trained: list[Trained], best: Trained, target: Series, measured: np.n
     return [convergence, freerun]
 
 
+def _limits(best: Trained) -> str:
+    """What limits the fit, from the unfiltered and the smoothed free-run NRMSE of the selected model."""
+    raw, smooth = best.free_run_nrmse, best.smoothed_nrmse
+    head = f"What limits the fit: the selected network's free-run NRMSE is {raw:.2%}, {smooth:.2%} smoothed. "
+    if raw - smooth > 0.1 * raw:
+        return head + (f"A good part of the error is content faster than {SMOOTHING:g} s (in the virtual robot, the "
+                       "servo model's chatter in the ZMP), which a model fed with M alone cannot predict.")
+    return head + (f"The error is slow (smoothing over {SMOOTHING:g} s does not lower it): the model's own dynamics "
+                   "(its drift in free run) limit the fit, not fast noise in the measured ZMP.")
+
+
 def _report(series: Series, held: Series | None, parts: Any, trained: list[Trained], best: Trained, arx: Arx,
-            arx_nrmse: float, hidden: int, split_mode: str, seed: int, images: list[Path], torch_version: str) -> str:
+            arx_nrmse: tuple[float, float], hidden: int, split_mode: str, seed: int, images: list[Path],
+            torch_version: str) -> str:
     where = f"the held-out walk {held.path}" if held is not None else "the test block of the data"
     lines = [
         "# Identification report",
@@ -165,21 +196,24 @@ def _report(series: Series, held: Series | None, parts: Any, trained: list[Train
         f"initial weights (seed {seed}), float64 on the CPU (torch {torch_version})",
         f"- split: {split_mode}, train / validation / test = {len(parts.train)} / {len(parts.validation)} / "
         f"{len(parts.test)} rows",
-        f"- free run (parallel mode) evaluated on {where}; NRMSE = RMSE / (max - min) of the measured ZMP",
+        f"- free run (parallel mode) evaluated on {where}; NRMSE = RMSE / (max - min) of the measured ZMP; "
+        f"smoothed: both signals low-passed first ({SMOOTHING:g} s first order)",
         f"- selected: **{best.name}** ({SELECTION}), written as `narx.weights`",
         "",
         "| model | epochs | stop | wall time [s] | peak RSS [MB] | MSE train | MSE validation | MSE test | "
-        "free-run NRMSE |",
-        "| --- | --- | --- | --- | --- | --- | --- | --- | --- |",
+        "free-run NRMSE | smoothed |",
+        "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |",
     ]
     for t in trained:
         r = t.result
         lines.append(f"| {t.name} | {r.epochs} | {r.stop_reason} | {r.wall_time:.2f} | {t.peak_rss_mb:.0f} | "
-                     f"{t.mse[0]:.3g} | {t.mse[1]:.3g} | {t.mse[2]:.3g} | {t.free_run_nrmse:.2%} |")
+                     f"{t.mse[0]:.3g} | {t.mse[1]:.3g} | {t.mse[2]:.3g} | {t.free_run_nrmse:.2%} | "
+                     f"{t.smoothed_nrmse:.2%} |")
     b0, b1, b2, a = arx.coefficients
-    lines.append(f"| ARX (least squares) | - | - | - | - | - | - | - | {arx_nrmse:.2%} |")
+    lines.append(f"| ARX (least squares) | - | - | - | - | - | - | - | {arx_nrmse[0]:.2%} | {arx_nrmse[1]:.2%} |")
     lines += ["", f"ARX: zmp(k) = {a:.4g} zmp(k-1) + {b0:.4g} M(k) + {b1:.4g} M(k-1) + {b2:.4g} M(k-2) + "
                   f"{arx.intercept:.3g} (static gain {(b0 + b1 + b2) / (1 - a):.4g} m/rad)", ""]
+    lines += [_limits(best), ""]
     lines += [f"![{p.stem}]({p.name})" for p in images]
     return "\n".join(lines) + "\n"
 
