@@ -25,9 +25,10 @@ from orchestrator.identify.training import (  # noqa: E402
     TrainData,
     TrainResult,
     mse,
+    mse_and_gradient,  # noqa: E402
 )
 from orchestrator.identify.trainlm import LmOptions, trainlm  # noqa: E402
-from orchestrator.identify.trainrp import RpOptions, mse_and_gradient, rprop_step, trainrp  # noqa: E402
+from orchestrator.identify.trainrp import RpOptions, rprop_step, trainrp  # noqa: E402
 from orchestrator.identify.trainscg import ScgOptions, ScgState, scg_iteration, trainscg  # noqa: E402
 from tests.identify_problems import held_levels, linear_arx, nonlinear  # noqa: E402
 

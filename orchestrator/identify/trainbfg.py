@@ -24,7 +24,16 @@ import torch
 
 from orchestrator.identify.network import Narx, Tensor
 from orchestrator.identify.srchbac import Gradient, LineSearchOptions, Loss, srchbac
-from orchestrator.identify.training import EarlyStopping, History, Part, TrainData, TrainResult, mse, stop_reason
+from orchestrator.identify.training import (
+    EarlyStopping,
+    History,
+    Part,
+    TrainData,
+    TrainResult,
+    mse,
+    mse_and_gradient,
+    stop_reason,
+)
 
 # trainbfg's own stops, checked after the validation stop (MATLAB's message ids
 # nnet:trainingStop:PrecisionProblemsInMatrixInversions, the 2004 toolbox's text, and
@@ -51,10 +60,7 @@ def mse_closures(net: Narx, part: Part) -> tuple[Loss, Gradient]:
         return mse(net, w, part)
 
     def gradient(w: Tensor) -> Tensor:
-        weights = w.detach().clone().requires_grad_(True)
-        value = torch.mean((net.forward(weights, part.x) - part.y) ** 2)
-        (g,) = torch.autograd.grad(value, weights)
-        return g.detach()
+        return mse_and_gradient(net, w, part)[1]
 
     return loss, gradient
 

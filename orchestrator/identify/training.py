@@ -89,6 +89,15 @@ def mse(net: Narx, w: Tensor, part: Part) -> float:
         return float(torch.mean((net.forward(w, part.x) - part.y) ** 2))
 
 
+def mse_and_gradient(net: Narx, w: Tensor, part: Part) -> tuple[float, Tensor]:
+    """The MSE on the scaled target (mse) and its gradient d mse / dw by autograd; the gradient's norm is what
+    trainlm's 2*norm(J'e)/N computes, so min_grad means the same for every trainer."""
+    weights = w.detach().clone().requires_grad_(True)
+    loss = torch.mean((net.forward(weights, part.x) - part.y) ** 2)
+    (gradient,) = torch.autograd.grad(loss, weights)
+    return float(loss.detach()), gradient.detach()
+
+
 @dataclass
 class History:
     """Per epoch (epoch 0 = the initial weights): the train / validation / test MSE, and what the trainer

@@ -28,11 +28,11 @@ from orchestrator.identify.network import Narx, Tensor
 from orchestrator.identify.training import (
     EarlyStopping,
     History,
-    Part,
     TrainData,
     TrainOptions,
     TrainResult,
     mse,
+    mse_and_gradient,
     stop_reason,
 )
 
@@ -54,15 +54,6 @@ class RpOptions(TrainOptions):
             raise DanyError(f"trainrp: need delta0 > 0, delt_inc >= 1, 0 <= delt_dec <= 1, deltamax > 0; got "
                             f"delta0 = {self.delta0!r}, delt_inc = {self.delt_inc!r}, delt_dec = {self.delt_dec!r}, "
                             f"deltamax = {self.deltamax!r}")
-
-
-def mse_and_gradient(net: Narx, w: Tensor, part: Part) -> tuple[float, Tensor]:
-    """The MSE on the scaled target (training.mse) and its gradient d mse / dw by autograd; the gradient's norm
-    is what trainlm's 2*norm(J'e)/N computes, so min_grad means the same for every trainer."""
-    weights = w.detach().clone().requires_grad_(True)
-    loss = torch.mean((net.forward(weights, part.x) - part.y) ** 2)
-    (gradient,) = torch.autograd.grad(loss, weights)
-    return float(loss.detach()), gradient.detach()
 
 
 def rprop_step(w: Tensor, g: Tensor, g_old: Tensor, delta: Tensor, options: RpOptions) -> tuple[Tensor, Tensor]:

@@ -35,9 +35,9 @@ from orchestrator.identify.training import (
     TrainOptions,
     TrainResult,
     mse,
+    mse_and_gradient,
     stop_reason,
 )
-from orchestrator.identify.trainrp import mse_and_gradient
 
 Objective = Callable[[Tensor], tuple[float, Tensor]]  # w -> (f(w), df/dw)
 
