@@ -49,8 +49,7 @@ import numpy as np
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from orchestrator.lcm.node import _precise_timers  # noqa: E402
-from orchestrator.lcm.realtime import Realtime  # noqa: E402
+from orchestrator.lcm.realtime import Realtime, precise_timers  # noqa: E402
 from tests.lcm_helpers import Recorder, dany_process, private_url  # noqa: E402
 
 LAUNCH = ROOT / "launch" / "sim_lcm.toml"
@@ -268,7 +267,7 @@ def enter_realtime() -> Realtime:
     """The nodes' settings: SCHED_FIFO, zero wake-up latency, 1 us timer slack (before LCM starts)."""
     realtime = Realtime()
     realtime.enter()
-    _precise_timers()
+    precise_timers()
     return realtime
 
 

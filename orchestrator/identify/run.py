@@ -56,6 +56,7 @@ class Trained:
     mse: tuple[float, float, float]  # train, validation, test (scaled)
     free_run_nrmse: float
     smoothed_nrmse: float  # both signals low-passed first (SMOOTHING)
+    simulated: np.ndarray  # its free run along the evaluated series, zmp(2 .. N-1)
     peak_rss_mb: float
     weights: Path
 
@@ -123,21 +124,22 @@ def identify(data: Path, input_column: str, output_column: str, out: Path, algor
         simulated = free_run(net, w, target, inputs, output)
         errors = tuple(mse(net, w, part) for part in (data_s.train, data_s.validation, data_s.test))
         trained.append(Trained(name, result, errors, nrmse(measured[evaluate], simulated[evaluate]),
-                               smoothed_nrmse(measured[evaluate], simulated[evaluate], target.sample_time), peak, path))
+                               smoothed_nrmse(measured[evaluate], simulated[evaluate], target.sample_time),
+                               simulated, peak, path))
         print(f"  {name}: {result.epochs} epochs, {result.stop_reason} {result.wall_time:.2f} s", file=sys.stderr)
     best = min(trained, key=lambda t: t.mse[1] if np.isfinite(t.mse[1]) else t.mse[0])
     shutil.copyfile(best.weights, out / "narx.weights")
     images: list[Path] = []
     if plots:
-        images = _plots(trained, best, target, measured, arx, net, inputs, output, out)
+        images = _plots(trained, best, target, measured, arx_run, out)
     report = out / "report.md"
     report.write_text(_report(series, held, parts, trained, best, arx, arx_nrmse, hidden, split_mode, seed,
                               images, torch.__version__), encoding="utf-8")
     return trained, report
 
 
-def _plots(trained: list[Trained], best: Trained, target: Series, measured: np.ndarray, arx: Arx, net: Any,
-           inputs: MapMinMax, output: MapMinMax, out: Path) -> list[Path]:
+def _plots(trained: list[Trained], best: Trained, target: Series, measured: np.ndarray, arx_run: np.ndarray,
+           out: Path) -> list[Path]:
     import matplotlib
 
     matplotlib.use("Agg")
@@ -158,9 +160,9 @@ def _plots(trained: list[Trained], best: Trained, target: Series, measured: np.n
     t = target.time[2:]
     fig, ax = plt.subplots(figsize=(10, 4.5))
     ax.plot(t, measured * 1e3, color="black", lw=1.2, label="measured ZMP")
-    ax.plot(t, free_run(net, best.result.weights, target, inputs, output) * 1e3, lw=1.0,
+    ax.plot(t, best.simulated * 1e3, lw=1.0,
             label=f"network ({best.name}), free run")
-    ax.plot(t, arx.simulate(target.m, float(target.zmp[1])) * 1e3, lw=0.8, alpha=0.7, label="ARX, free run")
+    ax.plot(t, arx_run * 1e3, lw=0.8, alpha=0.7, label="ARX, free run")
     ax.set_xlabel("time [s]")
     ax.set_ylabel("lateral ZMP [mm]")
     ax.set_title("measured ZMP against the network's (parallel mode)")

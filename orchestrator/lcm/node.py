@@ -27,7 +27,7 @@ import numpy as np
 from orchestrator.errors import DanyError, SimulationError
 from orchestrator.fmu import KINDS, STATUS_NAMES, Slave, kind_of
 from orchestrator.lcm.map_file import SELF, NodeMap, Publication, Subscription
-from orchestrator.lcm.realtime import PERIODIC_PRIORITY, TRIGGERED_PRIORITY, Realtime
+from orchestrator.lcm.realtime import PERIODIC_PRIORITY, TRIGGERED_PRIORITY, Realtime, precise_timers
 from orchestrator.lcm.types import package
 
 HEARTBEAT_PERIOD = 0.1  # s
@@ -364,7 +364,7 @@ class Node:
         # A signal writes a byte to this pipe, so that a wait in select() ends at once (a stop
         # then takes milliseconds, not the rest of a timeout: the other nodes see no stale input).
         signal.set_wakeup_fd(self.wakeup_write)
-        _precise_timers()
+        precise_timers()
         self.heartbeat()
         try:
             self._load()
@@ -384,7 +384,7 @@ class Node:
             self.last_error = str(e)
             self.state = FAULT
             self.heartbeat()
-            if isinstance(e, SimulationError) and not isinstance(e, NodeError):
+            if isinstance(e, SimulationError):
                 raise NodeError(f"node {self.name}: {e}") from None
             raise
         finally:
@@ -496,17 +496,6 @@ class Node:
             self.stats_path.write_text(json.dumps(stats, indent=1) + "\n", encoding="utf-8")
         except OSError as e:
             print(f"node {self.name}: cannot write {self.stats_path}: {e}", file=sys.stderr)
-
-
-def _precise_timers() -> None:
-    """Linux rounds the timeouts of a normal process up by its timer slack (50 us by default); a
-    1 us slack makes the wake-ups land on the deadlines."""
-    try:
-        import ctypes
-
-        ctypes.CDLL(None, use_errno=True).prctl(29, 1000, 0, 0, 0)  # PR_SET_TIMERSLACK, in ns
-    except (OSError, AttributeError):
-        pass
 
 
 def _negated(value: Any) -> bool:

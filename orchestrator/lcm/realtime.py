@@ -38,3 +38,14 @@ class Realtime:
             with contextlib.suppress(OSError):
                 os.close(self._latency_fd)
             self._latency_fd = None
+
+
+def precise_timers() -> None:
+    """Linux rounds the timeouts of a normal process up by its timer slack (50 us by default); a 1 us
+    slack makes the wake-ups land on the deadlines. Needs no privilege."""
+    try:
+        import ctypes
+
+        ctypes.CDLL(None, use_errno=True).prctl(29, 1000, 0, 0, 0)  # PR_SET_TIMERSLACK, in ns
+    except (OSError, AttributeError):
+        pass
