@@ -272,37 +272,37 @@ class _Loader:
 
     # --- variable <-> field pairs ---------------------------------------------------------------
 
-    def _field(self, mtype: MessageType, name: str, key: str) -> Field:
+    def _field(self, mtype: MessageType, name: str, key: str, prefix: str = "") -> Field:
         f = mtype.fields.get(name)
         if f is None:
-            raise self.error(key, f"{mtype.name} has no field '{name}'{suggestion(name, mtype.fields)}")
+            raise self.error(key, prefix + f"{mtype.name} has no field '{name}'{suggestion(name, mtype.fields)}")
         if name in RESERVED:
-            raise self.error(key, f"field '{name}' is filled by the node itself")
+            raise self.error(key, prefix + f"field '{name}' is filled by the node itself")
         return f
 
-    def _element(self, mtype: MessageType, text: str, key: str) -> Element:
-        """'position[3]', 'position[LEFT_KNEE]' or 'M'."""
+    def _element(self, mtype: MessageType, text: str, key: str, prefix: str = "") -> Element:
+        """'position[3]', 'position[LEFT_KNEE]' or 'M'. prefix: put before an error's message."""
         m = re.fullmatch(r"([A-Za-z_]\w*)(?:\[([A-Za-z_0-9]+)\])?", text)
         if not m:
-            raise self.error(key, f"expected a field, 'field[INDEX]' or 'field[CONSTANT]', got '{text}'")
-        f = self._field(mtype, m.group(1), key)
+            raise self.error(key, prefix + f"expected a field, 'field[INDEX]' or 'field[CONSTANT]', got '{text}'")
+        f = self._field(mtype, m.group(1), key, prefix)
         index_text = m.group(2)
         if index_text is None:
             if f.length is not None:
-                raise self.error(key, f"field '{f.name}' is an array of {f.length}: give an index, "
+                raise self.error(key, prefix + f"field '{f.name}' is an array of {f.length}: give an index, "
                                       f"'{f.name}[i]' or '{f.name}[*]'")
             return Element(f, None)
         if f.length is None:
-            raise self.error(key, f"field '{f.name}' is not an array")
+            raise self.error(key, prefix + f"field '{f.name}' is not an array")
         if index_text.isdigit():
             index = int(index_text)
         elif index_text in mtype.constants:
             index = int(mtype.constants[index_text])
         else:
-            raise self.error(key, f"{mtype.name} has no index constant '{index_text}'"
+            raise self.error(key, prefix + f"{mtype.name} has no index constant '{index_text}'"
                                   f"{suggestion(index_text, mtype.constants)}")
         if not 0 <= index < f.length:
-            raise self.error(key, f"index {index} is outside '{f.name}' (length {f.length})")
+            raise self.error(key, prefix + f"index {index} is outside '{f.name}' (length {f.length})")
         return Element(f, index)
 
     def _pairs(self, plan: FmuPlan, causality: str, var_side: str, field_side: str, mtype: MessageType,
@@ -329,10 +329,7 @@ class _Loader:
                 if "[" in target:  # an index constant: 'position[*]' with 'left.hip_roll' -> LEFT_HIP_ROLL
                     head, _, index = target.partition("[")
                     target = f"{head}[{index.upper()}"
-                try:
-                    pairs.append((v, self._element(mtype, target, key)))
-                except DanyError as e:
-                    raise self.error(key, f"'{v.name}' matches, but {str(e).split(': ', 2)[-1]}") from None
+                pairs.append((v, self._element(mtype, target, key, prefix=f"'{v.name}' matches, but ")))
         else:
             raise self.error(key, "a pattern needs exactly one '*' on each side")
         for v, element in pairs:
