@@ -358,6 +358,7 @@ RANGE_ERRORS = [
     ("steps", 0, "steps = 0: must be >= 1"),
     ("hip_height", -0.3, "hip_height = -0.3 m: must be > 0 m"),
     ("start_delay", -1.0, "start_delay = -1 s: must be >= 0 s"),
+    ("balance_ramp_time", -0.02, "balance_ramp_time = -0.02 s: must be >= 0 s"),
 ]
 
 
@@ -429,6 +430,43 @@ def test_outputs_show_the_standing_start_already_in_initialization_mode(new_slav
     t.fmu.enterInitializationMode()
     t.set("hip_height", 0.5)
     assert t.fmu.getReal([t.vr["cmd.left.knee"], t.vr["cmd.left.hip_roll"]]) == [0.0, 0.0]
+
+
+def test_the_balance_ramp_moves_m_linearly_to_each_new_value(new_slave: Any) -> None:
+    """balance_ramp_time T: each new value of balance.M is reached linearly over T from the M
+    applied when it arrived (hip_roll is 0 in the nominal walk, so cmd.*.hip_roll is the applied
+    M); the initial value applies at once; T = 0 (the default) applies every value at once."""
+    s = new_slave()
+    s.fmu.setupExperiment(startTime=0.0)
+    s.fmu.enterInitializationMode()
+    s.set("balance_ramp_time", 0.02)
+    s.set("balance.M", 0.004)
+    s.fmu.exitInitializationMode()
+    hip = [s.vr["cmd.left.hip_roll"], s.vr["cmd.right.hip_roll"]]
+    t, h = 0.0, 1e-3
+    applied = []
+    # (time the input changes, value): 0.01 from 0.1 s, 0.02 at 0.13 s (after the first ramp ended),
+    # 0 at 0.14 s (mid-ramp, from 0.015)
+    changes = {100: 0.01, 130: 0.02, 140: 0.0}
+    for k in range(200):
+        if k in changes:
+            s.set("balance.M", changes[k])
+        applied.append(s.fmu.getReal(hip))
+        s.fmu.doStep(currentCommunicationPoint=t, communicationStepSize=h)
+        t += h
+    a = np.array(applied)
+    np.testing.assert_allclose(a[:, 0], a[:, 1], rtol=0, atol=1e-15)
+    expected = {0: 0.004, 99: 0.004, 100: 0.004, 105: 0.004 + 0.006 * 0.25, 110: 0.007, 120: 0.01, 125: 0.01,
+                130: 0.01, 135: 0.0125, 140: 0.015, 150: 0.0075, 160: 0.0, 199: 0.0}
+    for k, m in expected.items():
+        assert a[k, 0] == pytest.approx(m, abs=1e-12), (k, a[k, 0], m)
+    assert np.abs(np.diff(a[:, 0])).max() <= 0.015 / 20 + 1e-12  # never a jump: at most T's slope per step
+    # T = 0: at once
+    z = new_slave()
+    assert z.initialize() == fmi2OK
+    z.set("balance.M", 0.01)
+    assert z.fmu.getReal(hip) == [0.01, 0.01]
+    assert new_slave().initialize(balance_ramp_time=-0.01) == fmi2Error
 
 
 def test_robot_parameters_are_validated_too(new_slave: Any) -> None:

@@ -8,6 +8,7 @@
 // instead of the nominal waist ramp. docs/gait.md documents every variable.
 #include "dany/default_robot.hpp"
 #include "dany/fmu/model.hpp"
+#include "dany/balance_ramp.hpp"
 #include "dany/gait.hpp"
 #include "dany/gait_preview.hpp"
 #include "robot_parameters.hpp"
@@ -59,6 +60,9 @@ class GaitModel : public Model {
     t.calculated_parameter("preview_com_height_used", com_height_used_).unit("m")
         .description("preview mode: the z_c the plan uses (0 in the default mode)");
 
+    t.parameter("balance_ramp_time", p_.balance_ramp_time).unit("s")
+        .description("the applied balance M moves to each new input value linearly over this time (the controller's "
+                     "sample time: a first-order hold, continuous servo goals); 0: at once");
     t.input(kBalanceInput, balance_m_).unit("rad")
         .description("lateral balance angle from the ZMP controller, added to hip_roll and ankle_roll of both legs");
 
@@ -123,13 +127,15 @@ class GaitModel : public Model {
       com_height_used_ = plan_->com_height();
     }
     gait_ = g::Gait(robot_, p_);
+    ramp_ = g::BalanceRamp(p_.balance_ramp_time);
+    ramp_.reset(balance_m_);
     initialized_ = true;
     return advance_to(0.0, log);
   }
 
   void evaluate() override {
     if (!initialized_) preview_start();
-    commands_ = g::with_balance(robot_, nominal_, balance_m_);
+    commands_ = g::with_balance(robot_, nominal_, ramp_.at(now_, balance_m_));
     targets_ = state_.foot;
     phase_ = static_cast<int>(state_.phase);
     support_leg_ = index(state_.support_leg) + 1;
@@ -154,6 +160,7 @@ class GaitModel : public Model {
  private:
   // The nominal gait and its IK at gait time t (time since the start).
   Status advance_to(double t, Logger& log) {
+    now_ = t;
     std::string why;
     const bool ok = plan_ ? plan_->at(t, state_, nominal_, &why)
                           : (state_ = gait_.at(t), g::solve(robot_, state_, nominal_, &why));
@@ -208,6 +215,8 @@ class GaitModel : public Model {
   k::RobotModel robot_ = k::default_robot();
   // State
   bool initialized_ = false;
+  double now_ = 0;        // gait time of the state [s]
+  g::BalanceRamp ramp_;   // the applied balance M
   g::Gait gait_;
   std::optional<g::PreviewGait> plan_;  // the preview mode's plan (empty in the default mode)
   double com_height_used_ = 0;

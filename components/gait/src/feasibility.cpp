@@ -173,6 +173,8 @@ std::vector<Problem> check_parameters(const kin::RobotModel& robot, const GaitPa
   require(finite(p.hip_height) && p.hip_height > 0, "hip_height", p.hip_height, "m",
           "must be > 0 m (the waist above the ground)");
   require(finite(p.start_delay) && p.start_delay >= 0, "start_delay", p.start_delay, "s", "must be >= 0 s");
+  require(finite(p.balance_ramp_time) && p.balance_ramp_time >= 0, "balance_ramp_time", p.balance_ramp_time, "s",
+          "must be >= 0 s (0 applies the balance input at once)");
   if (!problems.empty()) return problems;
 
   const std::optional<Failure> failure = first_failure(robot, p);

@@ -36,6 +36,7 @@ struct GaitParameters {
   int steps = 10;                     // number of steps, >= 1, the last one closing the feet
   double hip_height = 0.33;           // m: height of the waist-frame origin above the ground
   double start_delay = 0.5;           // s: standing still before the first step
+  double balance_ramp_time = 0;       // s: the balance input's ramp (balance_ramp.hpp), >= 0; 0: at once
 };
 
 // The FMU's Integer codes.
