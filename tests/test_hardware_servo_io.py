@@ -263,6 +263,7 @@ def test_vanished_port_faults_and_reopens(tmp_path: Path) -> None:
         for _ in range(5):  # while the port is away: dropped and counted
             d.command(POSE)
             time.sleep(0.02)
+        time.sleep(0.3)  # let the node take them while the port is still away, even on a loaded machine
         second = Device()  # plugged in again
         link.symlink_to(second.path)
         d.recorder.wait_for("HEARTBEAT_servo_io", lambda m: m.state == RUNNING and m.utime > beat.utime, timeout=10)

@@ -11,7 +11,7 @@ import pytest
 from tests.conftest import ROOT
 from tests.cosim_helpers import dany, read_result
 
-AMPLITUDE = 0.02  # rad, as the scenario sets it
+AMPLITUDE = 0.01  # rad, as the scenario sets it
 
 
 @pytest.fixture(scope="module")
@@ -31,7 +31,7 @@ def test_the_excitation_is_a_prbs_added_to_m(recorded: Path) -> None:
     assert set(np.round(e[on] / AMPLITUDE, 12)) == {-1.0, 1.0}
     assert np.all(e[~on] == 0)
     assert np.array(r["excite.y"]) == pytest.approx(np.array(r["excite.u"]) + e, abs=1e-15)
-    # the gait applies the excited command one 1 ms tick later: at the 20 ms rows, the previous row's
+    # the gait receives the excited command one 1 ms tick later: at the 20 ms rows, the previous row's
     m, y = np.array(r["gait.balance.M"]), np.array(r["excite.y"])
     assert m[1:] == pytest.approx(y[:-1], abs=1e-15)
 

@@ -242,27 +242,34 @@ def settle(s: Servo, q: np.ndarray, seconds: float = 1.0) -> None:
         s.step(q)
 
 
-def test_a_change_smaller_than_the_dead_band_does_not_move_the_servo(servo: Any) -> None:
+def test_a_change_within_half_the_dead_band_does_not_move_the_servo(servo: Any) -> None:
+    """The dead band (8 µs, the datasheet's width) is a dead zone of the amplifier: no drive while
+    the goal lies within deadband/2 of the position, either way. A servo at rest on a pulse's
+    angle ignores any pulse within ±4 µs of it; 5 µs moves it, and it comes to rest at the zone's
+    edge, 4 µs short of the new goal (critically damped: it creeps up to the edge, never past)."""
     deadband = int(SERVO["servo.deadband"])
+    half = deadband // 2
     base_pulse = np.round(NEUTRAL + DIRECTION * US_PER_RAD * LIMITS.mean(axis=1))  # mid-range
     q0 = DIRECTION * (base_pulse - NEUTRAL) / US_PER_RAD
-    wiggled, held = servo(), servo()
-    for s in (wiggled, held):
-        s.start(np.zeros(10))
-        settle(s, q0)
-    rest = held.outputs()[0]
+    wiggled = servo()
+    wiggled.start(q0)
+    rest = wiggled.outputs()[0]
+    np.testing.assert_allclose(rest, q0, rtol=0, atol=1e-15)
     rng = np.random.default_rng(5)
     for _ in range(300):
-        offset = rng.integers(-(deadband - 1), deadband, 10)  # |offset| < deadband
+        offset = rng.integers(-half, half + 1, 10)  # |offset| <= deadband / 2
         wiggled.step(DIRECTION * (base_pulse + offset - NEUTRAL) / US_PER_RAD)
-        held.step(q0)
         pos, pulse, _ = wiggled.outputs()
         np.testing.assert_array_equal(pulse, base_pulse + offset)  # the pulses do change …
-        np.testing.assert_array_equal(pos, held.outputs()[0])  # … the servos do not move
-    np.testing.assert_array_equal(held.outputs()[0], rest)
-    # A change of a whole dead band moves every servo.
-    wiggled.step(DIRECTION * (base_pulse + deadband - NEUTRAL) / US_PER_RAD)
+        np.testing.assert_array_equal(pos, rest)  # … the servos do not move
+    # Half a dead band and one µs more moves every servo, and it stops at the zone's edge.
+    goal_pulse = base_pulse + half + 1
+    moved = DIRECTION * (goal_pulse - NEUTRAL) / US_PER_RAD
+    wiggled.step(moved)
     assert np.all(np.abs(wiggled.outputs()[0] - rest) > 0)
+    settle(wiggled, moved)
+    edge = moved - DIRECTION * half / US_PER_RAD  # the goal minus e_d, towards where it came from
+    np.testing.assert_allclose(wiggled.outputs()[0], edge, rtol=0, atol=1e-9)
 
 
 def test_pulses_are_whole_microseconds_and_rest_positions_lie_on_the_1us_grid(servo: Any) -> None:

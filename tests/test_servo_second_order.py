@@ -28,6 +28,7 @@ from tests.fmu_fixtures import freed_instances, unzip_fmu
 from tests.test_servo import DIRECTION, LIMITS, NAMES, NEUTRAL, ROBOT, SERVO, SERVO_FMU, US_PER_RAD, Servo
 
 W = SERVO["servo.max_speed"]  # rad/s: 60 deg / 0.20 s
+DEAD = 0.5 * SERVO["servo.deadband"] / US_PER_RAD  # rad: the dead zone's half width per joint
 HIP = NAMES.index("left.hip_pitch")  # [-60, 90] deg: room for small steps either way
 KNEE = NAMES.index("left.knee")  # [-130, 5] deg: room for a 1 rad step
 FIRST_ORDER_REF = case_files("servo")[1].with_name("servo_first_order_ref.csv")
@@ -105,12 +106,26 @@ def test_the_steps_obey_the_exact_discrete_recurrence(servo: Any, wn: float, zet
     error x_k = pos_k - goal obeys x_{k+2} = tr(Phi) x_{k+1} - det(Phi) x_k, det(Phi) = exp(-2 zeta wn h)."""
     h = 1e-3
     start, goal = grid_angle(HIP, 0.3), grid_angle(HIP, 0.3 + 0.04)
-    out = step_run(servo, HIP, start, goal, 300, h, **{"servo.wn": wn, "servo.zeta": zeta})
+    out = step_run(servo, HIP, start, goal, 300, h, **{"servo.wn": wn, "servo.zeta": zeta, "servo.deadband": 0})
     x = out["pos"][:, HIP] - goal
     phi = scipy.linalg.expm(np.array([[0.0, 1.0], [-wn * wn, -2 * zeta * wn]]) * h)
     assert np.linalg.det(phi) == pytest.approx(math.exp(-2 * zeta * wn * h), rel=1e-12)
     np.testing.assert_allclose(x[2:], np.trace(phi) * x[1:-1] - np.linalg.det(phi) * x[:-2], rtol=0, atol=1e-14)
     assert abs(x[1] - (phi[0, 0] * x[0])) < 1e-15  # from rest: x_1 = Phi_11 x_0
+
+
+def test_with_the_dead_zone_the_loop_drives_to_its_edge(servo: Any) -> None:
+    """With the default 8 µs dead band the drive is proportional to the error beyond e_d = 4 µs:
+    the same exact recurrence holds for x = pos - (goal - e_d), the zone's near edge, where the
+    critically damped servo comes to rest (from below, never past it)."""
+    h, wn, zeta = 1e-3, SERVO["servo.wn"], SERVO["servo.zeta"]
+    start, goal = grid_angle(HIP, 0.3), grid_angle(HIP, 0.34)
+    edge = goal - math.copysign(DEAD[HIP], goal - start)
+    out = step_run(servo, HIP, start, goal, 600, h)
+    x = out["pos"][:, HIP] - edge
+    phi = scipy.linalg.expm(np.array([[0.0, 1.0], [-wn * wn, -2 * zeta * wn]]) * h)
+    np.testing.assert_allclose(x[2:], np.trace(phi) * x[1:-1] - np.linalg.det(phi) * x[:-2], rtol=0, atol=1e-14)
+    assert np.all(x <= 1e-15) and abs(x[-1]) < 1e-9
 
 
 # --- the speed limit --------------------------------------------------------------------------
@@ -130,15 +145,16 @@ def test_a_large_step_runs_up_to_the_no_load_speed_then_settles(servo: Any) -> N
     T = 1 / (2 * zeta * wn)
     run_up = start - W * (t - T * (1 - np.exp(-t / T)))
     band = 2 * zeta * W / wn
-    saturated = np.flatnonzero(run_up - goal > band + 1e-9)  # samples whose step started saturated
+    edge = goal + DEAD[KNEE]  # where the drive ends, coming from above
+    saturated = np.flatnonzero(run_up - edge > band + 1e-9)  # samples whose step started saturated
     assert len(saturated) > 150  # about (1 - 0.21) rad / 5.24 rad/s
     checked = saturated + 1
     np.testing.assert_allclose(pos[checked], run_up[checked], rtol=0, atol=1e-12)
     speed = -np.diff(pos) / h
     assert speed.max() <= W + 1e-9
     assert speed.max() > 0.999 * W  # it does reach the no-load speed
-    assert np.all(np.diff(pos) <= 1e-15) and pos.min() >= goal - 1e-12  # monotone, no overshoot
-    assert pos[-1] == pytest.approx(goal, abs=1e-12)
+    assert np.all(np.diff(pos) <= 1e-15) and pos.min() >= edge - 1e-12  # monotone, no overshoot
+    assert pos[-1] == pytest.approx(edge, abs=1e-12)  # at rest at the dead zone's edge
 
 
 @pytest.mark.parametrize("h", [1e-4, 1e-3])
@@ -158,7 +174,8 @@ def test_the_velocity_is_continuous_unlike_the_first_order(servo: Any, h: float)
 
 def test_a_joint_limit_is_an_end_stop(servo: Any) -> None:
     """An underdamped servo driven to its limit would overshoot it: the joint limit stops it (the
-    angle never leaves the limits, and it rests at the limit's whole-µs pulse)."""
+    angle never leaves the limits, and it rests there, within the dead zone of the limit's
+    whole-µs pulse)."""
     hi = LIMITS[KNEE, 1]
     out = step_run(servo, KNEE, grid_angle(KNEE, -0.6), hi, 2000, 1e-3, **{"servo.zeta": 0.2})
     pos = out["pos"][:, KNEE]
@@ -167,7 +184,7 @@ def test_a_joint_limit_is_an_end_stop(servo: Any) -> None:
     free = step_run(servo, KNEE, grid_angle(KNEE, -0.6), grid_angle(KNEE, -0.1), 600, 1e-3,
                     **{"servo.zeta": 0.2})["pos"][:, KNEE]
     assert free.max() > grid_angle(KNEE, -0.1) + 0.05  # the same loop overshoots where it is free
-    assert abs(pos[-1] - goal) < 1e-9
+    assert pos[-1] == hi and abs(pos[-1] - goal) <= DEAD[KNEE]
 
 
 # --- step sizes -------------------------------------------------------------------------------
@@ -191,7 +208,7 @@ def test_a_one_second_step_is_stable_and_exact(servo: Any) -> None:
     coarse = servo().run(commands, 1.0)["pos"][:, KNEE]
     fine = servo().run(np.vstack([commands[:1], np.repeat(commands[1:], 1000, axis=0)]), 1e-3)["pos"][::1000, KNEE]
     np.testing.assert_allclose(coarse, fine, rtol=0, atol=1e-12)
-    assert coarse[-1] == pytest.approx(grid_angle(KNEE, -1.2), abs=1e-12)
+    assert coarse[-1] == pytest.approx(grid_angle(KNEE, -1.2) + DEAD[KNEE], abs=1e-12)  # the zone's edge
 
 
 def test_a_step_needing_too_many_substeps_is_refused(servo: Any) -> None:

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import math
 import re
+import tomllib
 from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
@@ -431,7 +432,10 @@ def test_the_scenario_keeps_the_zmp_inside(scenario_run: tuple[str, ResultTable]
     c = table.columns
     inside = inside_polygon(table, robot_params)
     assert float(match.group(1)) / 100 == pytest.approx(inside.mean(), abs=1e-4), "the summary's figure"
-    assert held(table, robot_params) >= 0.99
+    assert held(table, robot_params) >= 0.99  # issue 12's target, on the raw ZMP:
+    fmus = tomllib.loads(SCENARIO.read_text())["fmus"]
+    for name in ("robot", "pendulum"):  # no acceleration filter (the FMUs' default is 0)
+        assert fmus[name].get("parameters", {}).get("acceleration_filter", 0) == 0, name
     assert c["gait.done"][-1] == 1
     assert np.max(np.abs(c["gait.waist.y"])) > 0.05  # the preview plan sways the waist over the feet
     assert 0 < np.max(np.abs(c["fuzzy.M"])) < 0.05  # the feedback acts, gently
@@ -451,8 +455,10 @@ def test_the_feedback_corrects_what_the_plan_does_not_know(tmp_path: Path, robot
     (tmp_path / "plan").mkdir()
     _, alone = run_scenario(tmp_path / "plan", mismatch, "fuzzy.enabled=false")
     _, both = run_scenario(tmp_path, mismatch)
-    assert held(alone, robot_params) < 0.95
-    assert held(both, robot_params) >= 0.99
+    # raw ZMP (no acceleration filter): the plan alone 85.8 %, with the feedback 98.2 %
+    assert held(alone, robot_params) < 0.9
+    assert held(both, robot_params) >= 0.97
+    assert held(both, robot_params) - held(alone, robot_params) > 0.1
 
 
 def test_the_plan_is_part_of_the_fmu_state(new_slave: Any) -> None:

@@ -196,37 +196,47 @@ void ServoBank::step(const Angles& commands, double h) {
   const double max_move = r.max_speed * h;
   for (int i = 0; i < kServos; ++i) {
     const int pulse = emit(i, commands[i]);
-    if (std::abs(pulse - target_[i]) >= r.deadband) target_[i] = pulse;
-    const double goal = angle_for(config_.joints[i], target_[i]);
     if (r.order == kSecondOrder) {
-      second_order(i, goal);
+      // The dead band is the amplifier's: it acts on the position error (second_order).
+      target_[i] = pulse;
+      second_order(i, angle_for(config_.joints[i], pulse));
     } else {
+      if (std::abs(pulse - target_[i]) >= r.deadband) target_[i] = pulse;
+      const double goal = angle_for(config_.joints[i], target_[i]);
       position_[i] += std::clamp(lag_alpha_ * (goal - position_[i]), -max_move, max_move);
     }
   }
 }
 
-// The position loop (docs/servo.md): the amplifier's drive is proportional to the error and
-// saturates at the supply, so the speed the motor runs up to is the demand
-// wn/(2 zeta) (goal - pos) clipped to +-max_speed, reached with the time constant T = 1/(2 zeta wn):
-//   pos'' = 2 zeta wn (clip(wn/(2 zeta) (goal - pos), +-max_speed) - pos').
-// Unsaturated this is pos'' + 2 zeta wn pos' + wn^2 pos = wn^2 goal. Each substep is exact for the
-// mode its start is in; the clips after it only guard the bounds against rounding and the mode
-// switch inside a substep; the joint limits are end stops.
+// The position loop (docs/servo.md): the amplifier's drive is proportional to the error beyond its
+// dead zone (half the dead band, deadband/2 µs each side of the goal) and saturates at the supply,
+// so the speed the motor runs up to is the demand wn/(2 zeta) dz(goal - pos) clipped to
+// +-max_speed, reached with the time constant T = 1/(2 zeta wn):
+//   pos'' = 2 zeta wn (clip(wn/(2 zeta) dz(goal - pos), +-max_speed) - pos'),
+//   dz(e) = sign(e) max(|e| - d, 0).
+// Unsaturated and outside the dead zone this is pos'' + 2 zeta wn pos' + wn^2 pos = wn^2 (goal -+ d);
+// inside it the motor is not driven and coasts to rest (the saturated update with u = 0). Each
+// substep is exact for the mode its start is in; the clips after it only guard the bounds against
+// rounding and the mode switch inside a substep; the joint limits are end stops.
 void ServoBank::second_order(int i, double goal) {
   const Response& r = config_.response;
   const Calibration& c = config_.joints[i];
   const double gain = r.wn / (2 * r.zeta), w = r.max_speed, max_move = w * sub_.length;
+  const double dead = 0.5 * r.deadband / c.us_per_rad;
   double pos = position_[i], vel = velocity_[i];
   for (long k = 0; k < sub_.count; ++k) {
-    const double demand = gain * (goal - pos);
+    const double error = goal - pos;
+    const double excess = std::abs(error) - dead;
+    const bool driven = excess > 0 || dead == 0;  // without a dead zone the loop is always driven
+    const double demand = driven ? std::copysign(gain * excess, error) : 0.0;
     double next_pos, next_vel;
-    if (std::abs(demand) <= w) {
-      const double x = pos - goal;
-      next_pos = goal + (sub_.p11 * x + sub_.p12 * vel);
+    if (driven && std::abs(demand) <= w) {
+      const double edge = goal - std::copysign(dead, error);  // where the drive ends
+      const double x = pos - edge;
+      next_pos = edge + (sub_.p11 * x + sub_.p12 * vel);
       next_vel = sub_.p21 * x + sub_.p22 * vel;
     } else {
-      const double u = std::copysign(w, demand);
+      const double u = driven ? std::copysign(w, demand) : 0.0;
       next_vel = u + (vel - u) * sub_.decay;
       next_pos = pos + (u * sub_.length + (vel - u) * sub_.creep);
     }

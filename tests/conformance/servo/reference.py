@@ -6,18 +6,21 @@ Per joint, with command q over a step of h seconds (numbers as in docs/servo.md)
   (1) clamp      c = clip(q, q_min, q_max); a hit when q < q_min or q > q_max
   (2) pulse      p = clip(n + clip(round(d*u*c), ceil(lo), floor(hi)), p_min, p_max), with round
                  half away from zero and [lo, hi] = the offsets d*u*q_min, d*u*q_max in order
-  (3) dead band  target = p when |p - target| >= deadband, else target is kept
-  (4) goal       g = d*(target - n)/u
 then the response, servo.response = 2 (second order, the default):
-  (5) substeps   m = ceil(h/h_max) (at least 1) of hs = h/m, h_max = min(1 ms, 1/(8 zeta wn), zeta/(2 wn))
-  (6) each       T = 1/(2 zeta wn), demand = wn/(2 zeta)*(g - pos):
-                 |demand| <= w: exact linear step of pos'' + 2 zeta wn pos' + wn^2 pos = wn^2 g,
-                                [pos - g, vel] <- Phi(hs) [pos - g, vel];
-                 else, u = sign(demand)*w: vel <- u + (vel - u) exp(-hs/T),
+  (3) goal       g = d*(p - n)/u; the dead zone's half width e_d = deadband/(2u)
+  (4) substeps   m = ceil(h/h_max) (at least 1) of hs = h/m, h_max = min(1 ms, 1/(8 zeta wn), zeta/(2 wn))
+  (5) each       T = 1/(2 zeta wn), e = g - pos, excess = |e| - e_d,
+                 demand = sign(e) wn/(2 zeta) excess when excess > 0 (or e_d = 0), else 0:
+                 excess > 0 and |demand| <= w: exact linear step of
+                                pos'' + 2 zeta wn pos' + wn^2 pos = wn^2 (g - sign(e) e_d),
+                                [pos - g', vel] <- Phi(hs) [pos - g', vel], g' = g - sign(e) e_d;
+                 else, u = sign(demand) w (0 in the dead zone): vel <- u + (vel - u) exp(-hs/T),
                                 pos <- pos + u hs + (vel_old - u) T (1 - exp(-hs/T));
                  then vel clipped to [-w, w], the move to [-w hs, w hs], and pos to the joint limits
                  (vel = 0 where it was clipped there);
 or servo.response = 1 (first order, the model before issue 12):
+  (3) dead band  target = p when |p - target| >= deadband, else target is kept
+  (4) goal       g = d*(target - n)/u
   (5) lag        alpha = 1 - exp(-h/tau) (1 when tau = 0)
   (6) rate limit pos += clip(alpha*(g - pos), -w*h, w*h)
 At initialisation: (1), (2), target = p, pos = d*(p - n)/u, vel = 0.
@@ -94,13 +97,15 @@ class ServoModel:
 
     def step(self, q: NDArray[np.float64], h: float) -> None:
         pulse = self.emit(q)
-        self.target = np.where(np.abs(pulse - self.target) >= self.deadband, pulse, self.target)
         if self.order == 1:
+            self.target = np.where(np.abs(pulse - self.target) >= self.deadband, pulse, self.target)
             alpha = -np.expm1(-h / self.tau) if self.tau > 0 else 1.0
             limit = self.speed * h
             self.pos = self.pos + np.clip(alpha * (self.angle(self.target) - self.pos), -limit, limit)
             return
-        goal = self.angle(self.target)
+        self.target = pulse
+        goal = self.angle(pulse)
+        dead = 0.5 * self.deadband / self.u
         wn, zeta, w = self.wn, self.zeta, self.speed
         h_max = min(1e-3, 1 / (8 * zeta * wn), zeta / (2 * wn))
         m = max(1, math.ceil(h / h_max - 1e-9))
@@ -110,14 +115,18 @@ class ServoModel:
         decay = math.exp(-hs / T)
         for _ in range(m):
             pos, vel = self.pos, self.vel
-            demand = wn / (2 * zeta) * (goal - pos)
-            x = pos - goal
-            lin_pos = goal + (phi[0, 0] * x + phi[0, 1] * vel)
+            error = goal - pos
+            excess = np.abs(error) - dead
+            driven = (excess > 0) | (dead == 0)  # without a dead zone the loop is always driven
+            demand = np.where(driven, np.sign(error) * wn / (2 * zeta) * excess, 0.0)
+            edge = goal - np.sign(error) * dead
+            x = pos - edge
+            lin_pos = edge + (phi[0, 0] * x + phi[0, 1] * vel)
             lin_vel = phi[1, 0] * x + phi[1, 1] * vel
-            u = np.copysign(w, demand)
+            u = np.where(driven, np.copysign(w, demand), 0.0)
             sat_vel = u + (vel - u) * decay
             sat_pos = pos + (u * hs + (vel - u) * (T * -math.expm1(-hs / T)))
-            linear = np.abs(demand) <= w
+            linear = driven & (np.abs(demand) <= w)
             new_pos = np.where(linear, lin_pos, sat_pos)
             new_vel = np.clip(np.where(linear, lin_vel, sat_vel), -w, w)
             new_pos = pos + np.clip(new_pos - pos, -w * hs, w * hs)

@@ -1,6 +1,6 @@
 // The servo I/O model of the Dany walker: joint angle -> pulse width (the code a serial servo
-// driver calls) and the servo's response to its pulses (dead band, 1 µs pulse quantisation, then
-// a second-order position loop with the speed limit, or, for comparison, the first-order lag with
+// driver calls) and the servo's response to its pulses (1 µs pulse quantisation, then a
+// second-order position loop with a dead zone and the speed limit, or, for comparison, the first-order lag with
 // a rate limit of before). Plain C++17, no FMI or LCM. The discrete model, in the order its
 // equations are applied, is in docs/servo.md.
 //
@@ -38,7 +38,8 @@ struct Response {
   double wn = 50;            // rad/s: natural frequency of the second-order position loop
   double zeta = 1;           // damping ratio of the second-order position loop
   double tau = 0;            // s: time constant of the first-order lag (0: none)
-  int deadband = 0;          // µs: a pulse change smaller than this does not move the servo
+  int deadband = 0;          // µs: width of the dead band (second order: no drive within deadband/2 of the goal;
+                             // first order: a pulse change smaller than this does not move the servo)
 };
 
 // The second-order response advances in equal substeps of at most max_substep(r) = min(1 ms,
@@ -151,7 +152,7 @@ class ServoBank {
   Angles position_{};
   Angles velocity_{};
   Pulses pulse_{};
-  Pulses target_{};  // the pulse each servo is moving to (changes only by >= the dead band)
+  Pulses target_{};  // the pulse each servo is moving to (first order: changes only by >= the dead band)
   long long limit_hits_ = 0;
   double lag_h_ = -1, lag_alpha_ = 1;  // 1 - exp(-h / tau), cached for the last h
   Substep sub_;
