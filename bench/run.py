@@ -13,7 +13,7 @@ ROOT = Path(__file__).resolve().parent.parent
 BENCHES: list[list[str]] = [
     [str(ROOT / "build" / "bench" / "bench_kinematics")],
     [str(ROOT / "build" / "bench" / "bench_robot")],
-    [str(ROOT / "build" / "bench" / "bench_gait")],
+    [str(ROOT / "build" / "bench" / "bench_gait")],  # a gait step; the 1 ms walk in the default and the preview mode
     [sys.executable, str(ROOT / "bench" / "bench_orchestrator.py")],
     [sys.executable, str(ROOT / "bench" / "bench_walk.py")],
     [sys.executable, str(ROOT / "bench" / "bench_fidelity.py")],  # issue 12's chatter and inside fractions

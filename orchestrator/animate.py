@@ -34,7 +34,8 @@ def animate_result(csv_path: Path, out: Path, fps: float = 20.0, speed: float = 
     fig, (side_ax, front_ax) = plt.subplots(1, 2, figsize=(9, 4.2), dpi=90, gridspec_kw={"width_ratios": [1.6, 1]})
     side, front = StickFigure(side_ax, data, "side"), StickFigure(front_ax, data, "front")
     side_ax.set_xlim(*side.extent())
-    front_ax.set_xlim(-0.2, 0.2)
+    lo, hi = front.extent()  # the lateral sway of the preview mode (waist.y) included
+    front_ax.set_xlim(min(-0.2, lo), max(0.2, hi))
     side_ax.set_title("side view")
     front_ax.set_title("front view")
     clock = fig.text(0.5, 0.02, "", ha="center")

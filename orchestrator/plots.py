@@ -12,7 +12,7 @@ import numpy as np
 
 from orchestrator.errors import DanyError
 from orchestrator.result_table import ResultTable
-from orchestrator.stick_figure import COLOURS, LEGS, StickData, StickFigure
+from orchestrator.stick_figure import COLOURS, LEGS, StickData, StickFigure, waist_position
 
 JOINTS = ("hip_roll", "hip_pitch", "knee", "ankle_pitch", "ankle_roll")
 
@@ -145,12 +145,14 @@ def plot_joint_angles(table: ResultTable, out: Path) -> bool:
 
 def plot_foot_trajectories(table: ResultTable, out: Path) -> bool:
     """Side view (x-z) of both feet over the ground: the actual feet from the kinematics FMU and,
-    when recorded, the gait's foot targets."""
+    when recorded, the gait's foot targets. Only the waist's forward travel enters: the lateral
+    `waist.y` (the preview mode's sway) is not a coordinate of this view; the stick figure's front
+    view draws it."""
     kin = table.find_prefix("left.foot.x")
-    waist = table.find_prefix("waist.x")
+    waist = waist_position(table)
     if kin is None or waist is None:
         return False
-    travel = table.columns[f"{waist}waist.x"]
+    travel = waist[:, 0]
     target = table.find_prefix("target.left.x")
     ground = min(table.columns[f"{kin}{leg}.foot.z"].min() for leg in LEGS)
     plt = _pyplot()

@@ -1,7 +1,9 @@
 """The robot's stick figure, side (x-z) and front (y-z) views, drawn from the kinematics FMU's
 recorded joint positions (never from a second kinematics implementation), in a ground frame:
-the waist frame moved forward by the gait's waist travel (when recorded) and down so that the
-lower foot stands on the ground (z = 0). Used by the static plots and by the animation."""
+the waist frame moved by the gait's waist position over the ground (when recorded: `waist.x`
+forward and, in the gait's preview mode, `waist.y` sideways; a result without `waist.y` is taken
+as unswayed) and down so that the lower foot stands on the ground (z = 0). Used by the static
+plots and by the animation."""
 
 from __future__ import annotations
 
@@ -17,6 +19,23 @@ LEGS = ("left", "right")
 POINTS = ("hip", "knee", "ankle", "foot")
 COLOURS = {"left": "tab:blue", "right": "tab:red"}
 VIEWS = {"side": (0, 2), "front": (1, 2)}  # (horizontal, vertical) axis of each view
+
+
+def waist_position(table: ResultTable) -> np.ndarray | None:
+    """(rows, 2): the gait's waist (x, y) over the ground, or None when no `waist.x` is recorded.
+    The gait is the instance with a `waist.x` that also records `step_index` (the virtual robot
+    has a `waist.x` of its own), else the first with a `waist.x`. y is that instance's `waist.y`,
+    0 where the result has none (results older than the gait's preview mode, or a record list
+    without it)."""
+    prefixes = [name[: -len("waist.x")] for name in table.names if name.endswith("waist.x")]
+    if not prefixes:
+        return None
+    gait = next((p for p in prefixes if table.has(f"{p}step_index")), prefixes[0])
+    position = np.zeros((len(table.time), 2))
+    position[:, 0] = table.columns[f"{gait}waist.x"]
+    if table.has(f"{gait}waist.y"):
+        position[:, 1] = table.columns[f"{gait}waist.y"]
+    return position
 
 
 @dataclass
@@ -35,9 +54,9 @@ class StickData:
         if missing:
             raise DanyError(f"{table.path}: the stick figure needs column {missing[0]!r}")
         shift = np.zeros((len(table.time), 3))
-        waist = table.find_prefix("waist.x")
+        waist = waist_position(table)
         if waist is not None:
-            shift[:, 0] = table.columns[f"{waist}waist.x"]
+            shift[:, :2] = waist
         shift[:, 2] = -np.minimum(table.columns[f"{prefix}left.foot.z"], table.columns[f"{prefix}right.foot.z"])
         legs = {
             leg: np.stack([table.point(prefix, f"{leg}.{p}") + shift for p in POINTS], axis=1) for leg in LEGS

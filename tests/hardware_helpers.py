@@ -90,14 +90,14 @@ def estop(engaged: bool, reason: str = "test") -> bytes:
 
 
 def gait_state(left: tuple[float, float, float], right: tuple[float, float, float], waist_x: float = 0.0,
-               phase: int = 0, support_leg: int = 1, zmp_ref_y: float = 0.0) -> bytes:
+               waist_y: float = 0.0, phase: int = 0, support_leg: int = 1, zmp_ref_y: float = 0.0) -> bytes:
     from orchestrator.lcm.types import package
 
     msg = package().gait_state_t()
     msg.utime = msg.source_utime = time.time_ns() // 1000
     msg.phase, msg.support_leg = phase, support_leg
     msg.left_target, msg.right_target = list(left), list(right)
-    msg.waist_x, msg.zmp_ref_x, msg.zmp_ref_y = waist_x, 0.0, zmp_ref_y
+    msg.waist_x, msg.waist_y, msg.zmp_ref_x, msg.zmp_ref_y = waist_x, waist_y, 0.0, zmp_ref_y
     return msg.encode()
 
 

@@ -76,6 +76,7 @@ def message(channel: str, seq: int, utime: int = 0) -> Any:
         m.left_target = [0.01, 0.02, -0.25]
         m.right_target = [0.01, -0.02, -0.25]
         m.waist_x = 0.125
+        m.waist_y = -0.0125
         m.done = False
     elif type_name in ("joint_state_t", "joint_command_t"):
         m.position = [round(0.1 * i - 0.4, 3) for i in range(10)]

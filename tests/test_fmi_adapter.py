@@ -240,6 +240,20 @@ def test_infeasible_parameter_fails_initialization(
     assert status_of(s.fmu.doStep, 0.0, 0.01) == fmi2Error
 
 
+def test_a_robot_without_mass_is_named_at_initialisation(new_slave: Callable[..., Slave],
+                                                         robot_params: dict[str, float]) -> None:
+    """Every mass 0: the CoM outputs read 0 in initialization mode (no NaN failing the read), and
+    fmi2ExitInitializationMode names the total mass."""
+    s = new_slave()
+    s.fmu.enterInitializationMode()
+    s.set({name: 0.0 for name in robot_params if name.endswith(".mass")})
+    assert s.get("com.x", "com.y", "com.z") == [0.0, 0.0, 0.0]
+    assert s.messages.errors() == []
+    assert status_of(s.fmu.exitInitializationMode) == fmi2Error
+    assert "infeasible parameter robot.waist.mass = 0" in s.messages.errors()[0]
+    assert "the total mass must be > 0 kg" in s.messages.errors()[0]
+
+
 def test_outputs_follow_the_inputs_just_set(new_slave: Callable[..., Slave], robot_params: dict[str, float]) -> None:
     """Direct feedthrough: a get right after a set sees the new inputs, without a doStep."""
     s = new_slave()

@@ -102,7 +102,9 @@ def sensor(tmp_path: Path) -> Iterator[Sensor]:
 
 
 def test_newtons_cop_and_zmp_are_the_hand_computed_values(sensor: Sensor) -> None:
-    sensor.recorder.publish("GAIT_STATE", gait_state(LEFT, RIGHT, waist_x=0.25))
+    # the control frame in the world: moved by the gait's (waist_x, waist_y), a preview-mode sway
+    waist_x, waist_y = 0.25, -0.03
+    sensor.recorder.publish("GAIT_STATE", gait_state(LEFT, RIGHT, waist_x=waist_x, waist_y=waist_y))
     time.sleep(0.1)
     counts = [o + 300 for o in OFFSET[:4]] + OFFSET[4:]  # the left sole carries, the right is unloaded
     for seq in range(4):
@@ -121,10 +123,15 @@ def test_newtons_cop_and_zmp_are_the_hand_computed_values(sensor: Sensor) -> Non
     y = sum(fi * c[1] for fi, c in zip(expected, corners, strict=True)) / f
     assert x == pytest.approx(0.01, abs=1e-12)  # (2.22 + 2.13) * 0.05 - (2.19 + 2.16) * 0.03 = 0.087 N m
     assert (zmp.ctrl_x, zmp.ctrl_y) == pytest.approx((x, y), abs=1e-12)
-    assert (zmp.world_x, zmp.world_y) == pytest.approx((x + 0.25, y), abs=1e-12)
-    # only the left sole is in contact: the polygon is that sole, moved by waist_x in the world
+    # y = (4.41 N * 0.10 m + 4.29 N * 0.02 m) / 8.70 N = 0.0605517...
+    assert y == pytest.approx(0.5268 / 8.70, abs=1e-12)
+    # world = ctrl + (waist_x, waist_y): x 0.01 + 0.25 = 0.26, y 0.0605517 - 0.03 = 0.0305517
+    assert (zmp.world_x, zmp.world_y) == pytest.approx((0.26, 0.5268 / 8.70 - 0.03), abs=1e-12)
+    assert (zmp.world_x, zmp.world_y) == pytest.approx((x + waist_x, y + waist_y), abs=1e-12)
+    # only the left sole is in contact: the polygon is that sole, moved by (waist_x, waist_y) in the world:
+    # x in [-0.03, 0.05] + 0.25, y in [0.02, 0.10] - 0.03
     assert (zmp.support_x_min, zmp.support_x_max) == pytest.approx((0.22, 0.30), abs=1e-12)
-    assert (zmp.support_y_min, zmp.support_y_max) == pytest.approx((0.02, 0.10), abs=1e-12)
+    assert (zmp.support_y_min, zmp.support_y_max) == pytest.approx((-0.01, 0.07), abs=1e-12)
     assert zmp.margin == pytest.approx(min(x + HEEL, TOE - x, 0.10 - y, y - 0.02), abs=1e-12)
     assert zmp.inside and zmp.valid and zmp.source == 3  # SOURCE_FOOT_SENSORS
 

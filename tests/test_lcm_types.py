@@ -56,7 +56,7 @@ VALUES: dict[str, dict[str, object]] = {
         "utime": 1767225600004005, "seq": 5005, "source_utime": 1767225600003005,
         "phase": 2, "support_leg": 2, "step_index": -12345, "zmp_ref_x": 0.03125, "zmp_ref_y": -0.0475,
         "left_target": [0.015, 0.0505, -0.195], "right_target": [-0.015, -0.0505, -0.1875],
-        "waist_x": 0.4125, "done": False,
+        "waist_x": 0.4125, "waist_y": -0.0175, "done": False,
     },
     "heartbeat_t": {
         "utime": 1767225600005006, "seq": 606, "source_utime": 1767225600005006,
@@ -287,6 +287,10 @@ def test_field_facts() -> None:
     assert types.message_type("estop_t").fields["reason"].kind is None
     assert types.message_type("foot_force_t").fields["left"].unit == "N"
     assert types.message_type("ankle_torque_t").fields["tau_required"].unit == "N.m"
+    gait = types.message_type("gait_state_t")
+    assert list(gait.fields)[list(gait.fields).index("waist_x") + 1] == "waist_y"  # right after waist_x
+    waist_y = gait.fields["waist_y"]
+    assert (waist_y.unit, waist_y.kind, waist_y.length) == ("m", "Real", None)
 
 
 @pytest.mark.parametrize("name", ["joint_command_t", "joint_state_t", "servo_pulse_t"])

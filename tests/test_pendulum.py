@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import ctypes
 import math
+import re
 from collections.abc import Callable, Iterator
 from pathlib import Path
 
@@ -376,6 +377,18 @@ def test_zero_length_leg_gives_finite_outputs(new_slave: Callable[..., Slave]) -
     s.step(0.001, ankle_to_hip__x=0.0, ankle_to_hip__z=0.28)
     s.step(0.001, ankle_to_hip__x=0.0, ankle_to_hip__z=0.0)
     assert all_finite(s.outputs())
+
+
+def test_an_input_whose_torques_overflow_is_an_error_naming_the_output(new_slave: Callable[..., Slave]) -> None:
+    """A hip 1e154 m from the ankle: L = hypot(x, z) is finite (5e154 m), but the torques carry x·L
+    and L², beyond the largest double: fmi2Error naming the output, never an inf passed on."""
+    s = new_slave()
+    s.start(ankle_to_hip__x=0.0, ankle_to_hip__z=0.28)
+    s.set(ankle_to_hip__x=3e154, ankle_to_hip__z=4e154)
+    assert s.raw_step(0.001) == fmi2Error
+    errors = [m for status, _, m in s.messages if status == fmi2Error]
+    assert any(re.search(r"output '(tau_\w+|margin)' is [-+]?inf", m) for m in errors), errors
+    assert s.get("L") == pytest.approx(5e154, rel=1e-15)  # the 3-4-5 triangle, no overflow of x² + z²
 
 
 # --- parameters ------------------------------------------------------------------------------------

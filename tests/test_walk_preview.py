@@ -117,8 +117,8 @@ def kajita_gains(T: float, z_c: float, qe: float, r: float, n: int) -> tuple[flo
 
 def ground_reference(walk: gait_numpy.Walk, t: float) -> NDArray:
     """The support-polygon centre in the ground frame (docs/gait.md, "ZMP reference"); constant
-    once the walk is done (gait_numpy's final double support is meant for t < done_at only)."""
-    inst = walk.at(min(t, walk.done_at))
+    once the walk is done."""
+    inst = walk.at(t)
     return inst.zmp + np.array([inst.waist_x, 0.0])
 
 

@@ -98,7 +98,9 @@ class KinematicsModel : public Model {
       out.knee = points.knee;
       out.ankle = points.ankle;
     }
-    com_ = k::center_of_mass(robot_, q_[0], q_[1]);
+    // A robot without mass has no centre of mass: 0 until initialisation reports the total mass
+    // (robot.waist.mass), rather than a NaN output failing the first read.
+    com_ = k::total_mass(robot_) > 0 ? k::center_of_mass(robot_, q_[0], q_[1]) : k::Vec3::Zero();
     const k::Vec3& ankle = out_[support_leg_ - 1].ankle;
     ankle_to_hip_x_ = -ankle.x();
     ankle_to_hip_z_ = -ankle.z();

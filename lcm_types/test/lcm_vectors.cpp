@@ -115,6 +115,7 @@ dany::gait_state_t make_gait_state_t()
     set(m.left_target, {0.015, 0.0505, -0.195});
     set(m.right_target, {-0.015, -0.0505, -0.1875});
     m.waist_x = 0.4125;
+    m.waist_y = -0.0175;
     m.done = 0;
     return m;
 }

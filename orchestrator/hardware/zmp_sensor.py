@@ -6,7 +6,8 @@ published as foot_force_t; every `zmp_every`-th frame the centre of pressure of 
 combined ZMP and `inside` against the support polygon of the soles in contact (the robot core's
 C++ estimate_pressure), published as zmp_t (source: foot sensors). The soles lie where the gait
 put them (gait_state_t's foot targets, the gait's planned waist frame = zmp_t.ctrl_*); world_*
-is that frame moved by the gait's waist_x, as the gait plans it (the robot has no world sensor).
+is that frame moved by the gait's (waist_x, waist_y), as the gait plans it (waist_y is 0 but in
+the gait's preview mode; the robot has no world sensor).
 
 Bad frames are counted and dropped (FrameReader resynchronises); a board silent past `timeout`
 publishes zmp_t with valid = false at the ZMP rate, so the fuzzy controller holds its M."""
@@ -54,7 +55,7 @@ class ZmpSensor(Process):
         self.toe, self.heel, self.half_width = p["robot.foot.toe"], p["robot.foot.heel"], p["robot.foot.half_width"]
         h = p["robot.hip_offset"]
         self.origins = ((0.0, h), (0.0, -h))  # the feet of straight legs, until the gait says where they are
-        self.waist_x = 0.0
+        self.waist = (0.0, 0.0)  # the gait's (waist_x, waist_y): the control frame in the world
         self.reader = foot_board.FrameReader()
         self.board = SerialLink(self, config.port, config.baud, self._on_readable)
         self.gait_type = self.types.gait_state_t
@@ -69,13 +70,13 @@ class ZmpSensor(Process):
     def _on_gait(self, channel: str, data: bytes) -> None:
         try:
             msg = self.gait_type.decode(data)
-            left, right, waist = msg.left_target, msg.right_target, float(msg.waist_x)
+            left, right, waist = msg.left_target, msg.right_target, (float(msg.waist_x), float(msg.waist_y))
             origins = ((float(left[0]), float(left[1])), (float(right[0]), float(right[1])))
         except Exception:
             self.errors += 1
             return
-        if all(math.isfinite(v) for o in origins for v in o) and math.isfinite(waist):
-            self.origins, self.waist_x = origins, waist
+        if all(math.isfinite(v) for o in (*origins, waist) for v in o):
+            self.origins, self.waist = origins, waist
         else:
             self.errors += 1
 
@@ -125,12 +126,12 @@ class ZmpSensor(Process):
         else:
             e = estimate_pressure(self.origins, self.toe, self.heel, self.half_width, forces,
                                   self.sensors.contact_threshold)
-            dx = self.waist_x
+            dx, dy = self.waist  # world = ctrl + (waist_x, waist_y)
             msg.ctrl_x, msg.ctrl_y = e.zmp
-            msg.world_x, msg.world_y = e.zmp[0] + dx, e.zmp[1]
+            msg.world_x, msg.world_y = e.zmp[0] + dx, e.zmp[1] + dy
             x_min, x_max, y_min, y_max = e.bounds
             msg.support_x_min, msg.support_x_max, msg.support_y_min, msg.support_y_max = x_min + dx, x_max + dx, \
-                y_min, y_max
+                y_min + dy, y_max + dy
             msg.margin, msg.inside, msg.valid = e.margin, e.inside, e.valid
         self.publish(self.config.zmp_channel, msg)
 

@@ -120,7 +120,8 @@ class Walk:
             phase = PHASE["double"]
             support = landed[-1].leg if landed else "left"
             # The double support in progress: the k-th one starts at t0 + k T (k = steps: final).
-            k = int(np.floor((t - self.t0) / self.T)) if t >= self.t0 else -1
+            # (k = steps from the last touch-down on, however long the robot then stands)
+            k = min(int(np.floor((t - self.t0) / self.T)), self.n) if t >= self.t0 else -1
             u = smooth((t - self.t0 - k * self.T) / self.t_ds) if k >= 0 else 0.0
             if k < 0:
                 zmp = middle

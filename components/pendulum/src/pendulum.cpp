@@ -83,7 +83,7 @@ Outputs evaluate(const Parameters& p, const Motion& motion) {
 
 void SagittalPendulum::reset(double x, double z) {
   theta_ = theta_unwrapped_ = std::atan2(x, z);
-  length_ = std::sqrt(x * x + z * z);
+  length_ = std::hypot(x, z);  // no overflow of x², z² for large inputs
   history_.reset({theta_unwrapped_, length_});
   theta_ddot_ = {0.0};  // at rest
   update();
@@ -91,7 +91,7 @@ void SagittalPendulum::reset(double x, double z) {
 
 void SagittalPendulum::step(double x, double z, double h) {
   theta_ = std::atan2(x, z);
-  length_ = std::sqrt(x * x + z * z);
+  length_ = std::hypot(x, z);  // no overflow of x², z² for large inputs
   // Differentiate a continuous angle: a crossing of theta = +-pi (hip straight below the ankle)
   // is not a jump of 2 pi.
   theta_unwrapped_ += std::remainder(theta_ - theta_unwrapped_, kTwoPi);
