@@ -469,6 +469,30 @@ def test_the_balance_ramp_moves_m_linearly_to_each_new_value(new_slave: Any) -> 
     assert new_slave().initialize(balance_ramp_time=-0.01) == fmi2Error
 
 
+def test_the_balance_ramp_is_part_of_the_fmu_state(new_slave: Any) -> None:
+    """A state taken mid-ramp and restored continues the same ramp, bit for bit."""
+    s = new_slave()
+    assert s.initialize(balance_ramp_time=0.02) == fmi2OK
+    hip = [s.vr["cmd.left.hip_roll"]]
+    for k in range(110):
+        if k == 100:
+            s.set("balance.M", 0.01)
+        s.fmu.doStep(currentCommunicationPoint=k * H, communicationStepSize=H)
+    state = s.fmu.getFMUstate()
+    first = []
+    for k in range(110, 130):
+        first.append(s.fmu.getReal(hip)[0])
+        s.fmu.doStep(currentCommunicationPoint=k * H, communicationStepSize=H)
+    s.fmu.setFMUstate(state)
+    again = []
+    for k in range(110, 130):
+        again.append(s.fmu.getReal(hip)[0])
+        s.fmu.doStep(currentCommunicationPoint=k * H, communicationStepSize=H)
+    s.fmu.freeFMUstate(state)
+    assert again == first
+    assert first[0] == pytest.approx(0.005, abs=1e-12) and first[-1] == pytest.approx(0.01, abs=1e-12)
+
+
 def test_robot_parameters_are_validated_too(new_slave: Any) -> None:
     s = new_slave()
     assert s.initialize(**{"robot.foot.half_width": 0.0}) == fmi2Error

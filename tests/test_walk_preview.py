@@ -455,7 +455,7 @@ def test_the_feedback_corrects_what_the_plan_does_not_know(tmp_path: Path, robot
     (tmp_path / "plan").mkdir()
     _, alone = run_scenario(tmp_path / "plan", mismatch, "fuzzy.enabled=false")
     _, both = run_scenario(tmp_path, mismatch)
-    # raw ZMP (no acceleration filter): the plan alone 85.8 %, with the feedback 98.2 %
+    # raw ZMP (no acceleration filter): the plan alone 85.8 %, with the feedback 98.4 %
     assert held(alone, robot_params) < 0.9
     assert held(both, robot_params) >= 0.97
     assert held(both, robot_params) - held(alone, robot_params) > 0.1
