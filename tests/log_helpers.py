@@ -82,17 +82,22 @@ def write_log(path: Path, samples: Sequence[Sample]) -> list[int]:
     return stamps
 
 
-def publish(url: str, samples: Sequence[Sample]) -> None:
-    """Publish the samples on url, each after its gap (absolute deadlines: no drift)."""
+def publish(url: str, samples: Sequence[Sample]) -> list[float]:
+    """Publish the samples on url, each after its gap (absolute deadlines: no drift); returns the
+    times [s, perf_counter] each was handed to LCM (the spacing actually sent, whatever the
+    scheduler made of the sleeps)."""
     import lcm
 
     lc = lcm.LCM(url)
     due = time.perf_counter()
+    sent = []
     for s in samples:
         due += s.gap
         while (left := due - time.perf_counter()) > 0:
             time.sleep(left)
+        sent.append(time.perf_counter())
         lc.publish(s.channel, s.data)
+    return sent
 
 
 def decoded(data: bytes) -> Any:
