@@ -150,7 +150,7 @@ class GaitModel : public Model {
   Status do_step(double t, double h, Logger& log) override {
     // A balance input set at this communication point starts its ramp here, whether or not the
     // outputs were read since (evaluate() is lazy).
-    ramp_.at(now_, balance_m_);
+    ramp_.set(now_, balance_m_);
     if (!started_) {
       start_time_ = t;
       started_ = true;

@@ -198,7 +198,6 @@ void ServoBank::step(const Angles& commands, double h) {
     const int pulse = emit(i, commands[i]);
     if (r.order == kSecondOrder) {
       // The dead band is the amplifier's: it acts on the position error (second_order).
-      target_[i] = pulse;
       second_order(i, angle_for(config_.joints[i], pulse));
     } else {
       if (std::abs(pulse - target_[i]) >= r.deadband) target_[i] = pulse;

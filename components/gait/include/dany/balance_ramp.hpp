@@ -15,14 +15,19 @@ class BalanceRamp {
   // Applies m at once from now on (the initial input: there is nothing to ramp from).
   void reset(double m) { from_ = to_ = m; }
 
-  // The applied M at time t [s] (non-decreasing between calls) for the latest input `m` [rad]: a
-  // new value starts a ramp from the M applied at t.
-  double at(double t, double m) {
+  // The input is `m` [rad] at time t [s] (non-decreasing between calls): a new value starts a
+  // ramp from the M applied at t.
+  void set(double t, double m) {
     if (m != to_) {
       from_ = value(t);
       to_ = m;
       since_ = t;
     }
+  }
+
+  // The applied M at time t for the latest input `m`.
+  double at(double t, double m) {
+    set(t, m);
     return value(t);
   }
 

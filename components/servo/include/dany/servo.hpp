@@ -152,7 +152,7 @@ class ServoBank {
   Angles position_{};
   Angles velocity_{};
   Pulses pulse_{};
-  Pulses target_{};  // the pulse each servo is moving to (first order: changes only by >= the dead band)
+  Pulses target_{};  // first order: the pulse each servo is moving to (changes only by >= the dead band)
   long long limit_hits_ = 0;
   double lag_h_ = -1, lag_alpha_ = 1;  // 1 - exp(-h / tau), cached for the last h
   Substep sub_;
