@@ -50,7 +50,7 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
 from orchestrator.lcm.realtime import Realtime, precise_timers  # noqa: E402
-from tests.lcm_helpers import Recorder, dany_process, private_url  # noqa: E402
+from tests.lcm_helpers import HostCpu, Recorder, dany_process, private_url  # noqa: E402
 
 LAUNCH = ROOT / "launch" / "sim_lcm.toml"
 BASE_PERIOD = 0.001  # s: the loop's period in launch/nodes/
@@ -169,15 +169,19 @@ def run_launch(launch: Path, duration: float, stats: Path) -> tuple[Recorder, st
     url = private_url()
     recorder = Recorder(url)
     try:
-        proc = dany_process("launch", launch, "--url", url, "--duration", f"{duration:g}", "--stats", stats)
-        try:
-            out, err = proc.communicate(timeout=duration + 120)
-        except subprocess.TimeoutExpired:
-            proc.terminate()  # the launcher stops its nodes in order
-            out, err = proc.communicate(timeout=60)
-            raise BenchError(f"dany launch did not end within {duration + 120:g} s: {_tail(err)}") from None
+        with HostCpu() as host:
+            proc = dany_process("launch", launch, "--url", url, "--duration", f"{duration:g}", "--stats", stats)
+            try:
+                out, err = proc.communicate(timeout=duration + 120)
+            except subprocess.TimeoutExpired:
+                proc.terminate()  # the launcher stops its nodes in order
+                out, err = proc.communicate(timeout=60)
+                raise BenchError(f"dany launch did not end within {duration + 120:g} s: {_tail(err)}") from None
     finally:
         recorder.stop()
+    # The figures below mean little where the hypervisor took the CPUs meanwhile (tests/lcm_helpers).
+    print(f"  during the run {host}")
+    print(f"BENCH name=lcm_host host_steal={host.steal:.4f} starved={int(host.starved)}")
     if proc.returncode != 0:
         raise BenchError(f"dany launch failed (exit code {proc.returncode}): {_tail(err)}")
     return recorder, out, err

@@ -272,7 +272,9 @@ def _hardware_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                    help="override a key of the file, e.g. port=/dev/ttyUSB0 (repeatable)")
     p.add_argument("--stats", type=Path, default=None, metavar="FILE.json", help="write statistics at exit")
-    p.add_argument("--realtime", action="store_true", help="accepted for the launcher (no effect here)")
+    p.add_argument("--realtime", action="store_true",
+                   help="SCHED_FIFO above the FMU nodes (a driver preempts them) and no deep CPU idle; needs root "
+                        "or CAP_SYS_NICE, else it runs on with normal scheduling")
 
 
 def _hardware(args: argparse.Namespace) -> int:
@@ -295,7 +297,7 @@ def _hardware(args: argparse.Namespace) -> int:
         from orchestrator.hardware.config import load_servo_io
         from orchestrator.hardware.servo_io import ServoIo
 
-        return ServoIo(load_servo_io(args.config, overrides), args.url, args.stats).run()
+        return ServoIo(load_servo_io(args.config, overrides), args.url, args.stats, _driver_priority(args)).run()
     from orchestrator.hardware.config import load_zmp_sensor
     from orchestrator.hardware.zmp_sensor import ZmpSensor, calibrate
 
@@ -304,7 +306,13 @@ def _hardware(args: argparse.Namespace) -> int:
         if args.tare and args.gain:
             raise DanyError("--tare and --gain: one calibration at a time (tare first, then each gain)")
         return calibrate(config, args)
-    return ZmpSensor(config, args.url, args.stats).run()
+    return ZmpSensor(config, args.url, args.stats, _driver_priority(args)).run()
+
+
+def _driver_priority(args: argparse.Namespace) -> int | None:
+    from orchestrator.lcm.realtime import DRIVER_PRIORITY
+
+    return DRIVER_PRIORITY if args.realtime else None
 
 
 def _identify(args: argparse.Namespace) -> int:

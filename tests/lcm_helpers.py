@@ -60,7 +60,10 @@ class Recorder:
         # LCM's receive thread, created with the LCM instance, inherits this thread's policy.
         with contextlib.suppress(OSError):
             os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(40))
-        self._lc = lcm.LCM(self.url)
+        from orchestrator.lcm.receive_buffer import with_receive_buffer
+
+        # Seconds of traffic in the socket's buffer, as every process of ours asks for.
+        self._lc = lcm.LCM(with_receive_buffer(self.url))
         # LCM keeps 30 messages per subscription by default and drops the rest unseen: the
         # recorder's Python thread may fall that far behind at thousands of messages per second.
         self._lc.subscribe(".*", self._on).set_queue_capacity(100_000)
@@ -147,3 +150,61 @@ def _loops_back() -> bool:
         if select.select([lc.fileno()], [], [], 0.05)[0]:
             lc.handle()
     return bool(got)
+
+
+# A run during which the hypervisor took more than this share of the CPU time did not get the
+# machine it needs for real time: with 26 % stolen, launch/sim_lcm.toml's gait missed a quarter of
+# its 1 ms ticks here (the VM's vCPUs were not running when the timers fired), at 39 % processes
+# stalled for half a second. What such a run shows of the real-time quality (rates, misses, the
+# loop's ZMP) says more of the host than of the code: the tests check the behaviour that holds
+# whatever the timing, and `realtime_checks` skips the rest with the measured steal as the reason.
+# The real-time figures are `make bench`'s (bench/bench_lcm.py).
+STARVED_STEAL = 0.05
+
+
+def _cpu_times() -> tuple[int, int]:
+    """(steal, total) jiffies of all CPUs so far, from /proc/stat (the kernel's accounting); (0, 0)
+    where it cannot be read."""
+    try:
+        fields = [int(v) for v in Path("/proc/stat").read_text().split("\n", 1)[0].split()[1:9]]
+    except (OSError, ValueError):
+        return 0, 0
+    return fields[7], sum(fields)
+
+
+class HostCpu:
+    """The share of CPU time the host stole from this virtual machine while a block ran (/proc/stat's
+    steal over all CPU time): measured by the kernel, independent of the code under test.
+
+        with HostCpu() as host:
+            ...run...
+        if host.starved: ...  # hold real-time quality to what a starved host delivers"""
+
+    def __init__(self) -> None:
+        self.steal = 0.0
+
+    def __enter__(self) -> HostCpu:
+        self._start = _cpu_times()
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        steal, total = (b - a for a, b in zip(self._start, _cpu_times(), strict=True))
+        self.steal = steal / total if total > 0 else 0.0
+
+    @property
+    def starved(self) -> bool:
+        return self.steal > STARVED_STEAL
+
+    def __str__(self) -> str:
+        return f"the host stole {self.steal:.1%} of the CPU time" + (" (starved)" if self.starved else "")
+
+    __repr__ = __str__
+
+
+def realtime_checks(host: HostCpu, what: str = "real-time checks") -> None:
+    """Skip the rest of a test, its real-time checks, when the host starved the run (HostCpu)."""
+    if host.starved:
+        import pytest
+
+        pytest.skip(f"{what}: skipped, the host stole {host.steal:.1%} of the CPU time during the run (over "
+                    f"{STARVED_STEAL:.0%}: real time needs the machine's CPUs; the timing figures are make bench's)")

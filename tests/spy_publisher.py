@@ -12,9 +12,11 @@ At the end it prints one JSON line: the messages sent per channel."""
 from __future__ import annotations
 
 import argparse
+import contextlib
 import heapq
 import json
 import math
+import os
 import sys
 import time
 from pathlib import Path
@@ -158,6 +160,10 @@ def main() -> int:
     parser.add_argument("--total", type=float, default=10_000.0, help="bench: messages/s in total")
     args = parser.parse_args()
     if args.profile == "test":
+        # As real-time as the nodes it stands for (where permitted): the tests' stimulus on time.
+        # (Not for the benchmark: 10,000 messages/s above the spy under test would measure us.)
+        with contextlib.suppress(OSError):
+            os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(40))
         sent = publish(args.url, args.duration, {ch: hz for ch, (_, hz) in TEST_RATES.items()})
     else:
         scale = args.total / sum(hz for _, hz in SIM_LCM_RATES.values())

@@ -19,7 +19,7 @@ import pytest
 
 from tests.conftest import ROOT
 from tests.hardware_helpers import gait_state, joint_command
-from tests.lcm_helpers import Recorder, dany_process, private_url
+from tests.lcm_helpers import HostCpu, Recorder, dany_process, private_url, realtime_checks
 
 pytestmark = pytest.mark.usefixtures("lcm_multicast")
 
@@ -38,12 +38,16 @@ def lockstep_inside(tmp_path_factory: pytest.TempPathFactory) -> float:
 
 @pytest.mark.parametrize("protocol", ["ssc32", "maestro"])
 def test_emulated_robot_walks_with_the_zmp_inside(protocol: str, lockstep_inside: float) -> None:
+    """Where the host steals more than 5 % of the CPU time meanwhile (tests/lcm_helpers.HostCpu: here
+    27 % stolen made the gait miss 40 % of its 1 ms ticks) the loop runs late: there it is only held
+    to closing the loop (at least 75 % inside; open loop: 64 %) and the real-time checks skip."""
     url = private_url()
     recorder = Recorder(url)
     try:
-        done = subprocess.run([sys.executable, "-m", "orchestrator", "launch", "launch/robot.toml", "--emulate",
-                               "--url", url, "--duration", str(WALK), "--set", f"servo_io.protocol={protocol}"],
-                              cwd=ROOT, capture_output=True, text=True, timeout=WALK + 60)
+        with HostCpu() as host:
+            done = subprocess.run([sys.executable, "-m", "orchestrator", "launch", "launch/robot.toml", "--emulate",
+                                   "--url", url, "--duration", str(WALK), "--set", f"servo_io.protocol={protocol}"],
+                                  cwd=ROOT, capture_output=True, text=True, timeout=WALK + 60)
     finally:
         recorder.stop()
     assert done.returncode == 0, done.stderr[-2000:]
@@ -52,17 +56,21 @@ def test_emulated_robot_walks_with_the_zmp_inside(protocol: str, lockstep_inside
     sensed = [m for m in recorder.decoded("ZMP") if m.valid]
     gait = recorder.decoded("GAIT_STATE")
     assert gait[-1].done and gait[-1].step_index >= 9  # all ten steps
-    assert len(truth) > 0.9 * 20 / 0.02 and len(sensed) > 0.9 * 20 / 0.02  # 50 Hz over the walk
+    assert len(truth) > 0.9 * 20 / 0.02  # 50 Hz over the walk (the emulator catches up a stall)
+    assert len(sensed) > 0.5 * 20 / 0.02
     inside = sum(m.inside for m in truth) / len(truth)
     inside_sensed = sum(m.inside for m in sensed) / len(sensed)
     print(f"{protocol}: ZMP inside {inside:.2%} (the virtual robot), {inside_sensed:.2%} (from the sensor frames); "
-          f"lockstep walk_balance {lockstep_inside:.2%}")
-    assert inside >= 0.99
-    assert abs(inside - lockstep_inside) <= 0.01
+          f"lockstep walk_balance {lockstep_inside:.2%}; {host}")
+    assert inside >= 0.75, host
     # the sensor node's ZMP is the virtual robot's, through counts, frames and the estimate
     # (the forces cannot put it outside the polygon: there it is the polygon's nearest point)
     errors = sorted(abs(a.ctrl_y - b.ctrl_y) for a, b in zip(sensed[50:], truth[50:], strict=False))
     assert errors[len(errors) // 2] < 0.01  # m: the two streams are sampled up to 20 ms apart
+    realtime_checks(host, "the loop's quality in real time")
+    assert len(sensed) > 0.9 * 20 / 0.02
+    assert inside >= 0.99
+    assert abs(inside - lockstep_inside) <= 0.01
     pulses = recorder.decoded("SERVO_PULSE")
     assert len(pulses) > 0.9 * 20 * 50  # a write per 20-ms slot
 

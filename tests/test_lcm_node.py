@@ -18,7 +18,7 @@ import pytest
 
 from tests.conftest import FMU_DIR, ROOT, TEST_FMU_DIR
 from tests.cosim_helpers import dany, one_error_line, write_file
-from tests.lcm_helpers import Recorder, dany_process, private_url
+from tests.lcm_helpers import HostCpu, Recorder, dany_process, private_url
 
 pytestmark = pytest.mark.usefixtures("lcm_multicast")  # LCM multicast loops back (conftest)
 
@@ -282,6 +282,27 @@ def test_triggered_node_steps_once_per_message_and_passes_source_utime(
     assert [m.seq for m in seen] == [1, 2, 3, 4, 5]
 
 
+def test_a_stalled_node_loses_none_of_900_messages(start_node: Callable[..., NodeProcess],
+                                                   recorder: Recorder) -> None:
+    """Stopped (SIGSTOP: as a host that takes the CPU away) while 900 messages arrive on its trigger
+    within 0.2 s: the socket keeps them (the node asks for net.core.rmem_max; the kernel's default
+    208 KiB holds about 200 such datagrams) and the node steps once for each, in order."""
+    node = start_node(SAMPLER_MAP)
+    settle(recorder, "OUT_U", 1)
+    node.proc.send_signal(signal.SIGSTOP)
+    try:
+        base = time.time_ns() // 1000
+        for i in range(900):
+            recorder.publish("IN", zmp(1e-3 * (i + 1), base + i, source_utime=5000 + i))
+            if i % 100 == 99:
+                time.sleep(0.02)
+    finally:
+        node.proc.send_signal(signal.SIGCONT)
+    seen = settle(recorder, "OUT_U", 901, timeout=20)[1:]
+    assert [m.source_utime for m in seen] == list(range(5000, 5900))
+    assert [m.ctrl_y for m in seen] == pytest.approx([1e-3 * (i + 1) for i in range(900)])
+
+
 def test_undecodable_messages_are_counted_and_dropped(start_node: Callable[..., NodeProcess],
                                                       recorder: Recorder) -> None:
     from orchestrator.lcm.types import package
@@ -352,26 +373,36 @@ def test_periodic_node_counts_misses_and_catches_up(start_node: Callable[..., No
                                                      recorder: Recorder, tmp_path: Path) -> None:
     """Stopped for 0.3 s at 100 Hz: the ~30 ticks missed meanwhile are counted; the node catches
     up with one step and one message per tick for the last 20 (MAX_CATCH_UP) and merges the
-    older ones into one longer step (the FMU can take it), so its time stays on the wall clock."""
+    older ones into one longer step (the FMU can take it), so its time stays on the wall clock.
+    The stall is the gap in OUT_TIME's sample times; on a starved host (tests/lcm_helpers.HostCpu)
+    the node misses further ticks of its own besides."""
     node = start_node(PERIODIC, "--stats", str(tmp_path / "stats.json"))
     time.sleep(0.5)
-    before = last_heartbeat(recorder, "sampler")
-    sent = len(recorder.decoded("OUT_TIME"))
-    node.proc.send_signal(signal.SIGSTOP)
-    time.sleep(0.3)
-    node.proc.send_signal(signal.SIGCONT)
-    time.sleep(0.5)
-    after = last_heartbeat(recorder, "sampler")
+    with HostCpu() as host:
+        before = last_heartbeat(recorder, "sampler")
+        sent = len(recorder.decoded("OUT_TIME"))
+        stopped = time.time()
+        node.proc.send_signal(signal.SIGSTOP)
+        time.sleep(0.3)
+        node.proc.send_signal(signal.SIGCONT)
+        time.sleep(0.5)
+        after = last_heartbeat(recorder, "sampler")
     missed = after.deadline_misses - before.deadline_misses
-    assert 29 <= missed <= 40
-    out = recorder.decoded("OUT_TIME")[sent:]
-    merged = [m for m in out if m.step_time_max > 0.015]
-    assert len(merged) == 1 and merged[0].step_time_max == pytest.approx(0.01 * (missed - 20), abs=0.0101)
-    times = recorder.times("OUT_TIME")[sent:]
-    burst = [b - a for a, b in zip(times, times[1:], strict=False)]
-    assert sum(gap < 0.002 for gap in burst) >= 19  # the ticks caught up, each with its message
+    assert missed >= 29 and (host.starved or missed <= 40), f"{missed} ({host})"
+    out = recorder.decoded("OUT_TIME")
+    times = [m.utime * 1e-6 for m in out]
+    merged = [i for i, m in enumerate(out) if m.step_time_max > 0.015 and i >= sent]
+    assert len(merged) == 1, f"{[out[i].step_time_max for i in merged]} ({host})"
+    # The merged step and the 20 after it span the stall: from the last tick sampled before the
+    # SIGSTOP to the merged step's own, as far as the ticks go (a tick either way: the stop may
+    # land between a tick's wake-up and its sample; and up to 5 ms of sampling jitter).
+    i = merged[0]
+    stall = times[i] - max(t for t in times[:i] if t < stopped)
+    assert out[i].step_time_max + 0.01 * 20 == pytest.approx(stall, abs=0.0101 + 0.005), host
+    burst = [b - a for a, b in zip(times[i:], times[i + 1:i + 21], strict=False)]
+    assert sum(gap < 0.002 for gap in burst) >= (15 if host.starved else 19)  # caught up, each with its message
     elapsed = (after.utime - before.utime) * 1e-6
-    assert after.fmu_time - before.fmu_time == pytest.approx(elapsed, abs=0.03)
+    assert after.fmu_time - before.fmu_time == pytest.approx(elapsed, abs=0.06 if host.starved else 0.03), host
     rc, err = node.stop()
     assert rc == 0, err
     stats = json.loads((tmp_path / "stats.json").read_text())

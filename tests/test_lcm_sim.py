@@ -5,7 +5,12 @@ every channel recorded by the test.
 Deadline-miss allowance: 1 % of a node's ticks. This machine's timers wake a sleeping process
 up to a few ms late about once a second (a bare Python loop with the same real-time settings
 shows the same, `make bench` prints it as the floor), and the first ticks of the gait meet the
-other nodes initialising."""
+other nodes initialising. That holds on a host that gives this virtual machine its CPUs; where
+the host steals more than 5 % of the CPU time during the run (measured from /proc/stat, see
+tests/lcm_helpers.HostCpu) the nodes wake up late whatever they do: a stale input may then trip a
+node's watchdog (a true fault: that input was older than its max_age when the node looked) and
+the gait merges the ticks it missed. There the tests check what holds whatever the timing and
+skip their real-time checks, naming the steal; the timing figures are bench/bench_lcm.py's."""
 
 from __future__ import annotations
 
@@ -13,6 +18,7 @@ import re
 import signal
 import subprocess
 import time
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -20,7 +26,7 @@ import pytest
 
 from tests.conftest import ROOT
 from tests.cosim_helpers import dany
-from tests.lcm_helpers import Recorder, dany_process, private_url
+from tests.lcm_helpers import HostCpu, Recorder, dany_process, private_url, realtime_checks
 
 pytestmark = pytest.mark.usefixtures("lcm_multicast")  # LCM multicast loops back (conftest)
 
@@ -46,95 +52,129 @@ def rate(times: list[float]) -> float:
     return (len(t) - 1) / (t[-1] - t[0])
 
 
+@dataclass
+class SimRun:
+    rec: Recorder
+    proc: subprocess.CompletedProcess[str]
+    stats: Path
+    host: HostCpu
+
+
 @pytest.fixture(scope="module")
-def sim_lcm(tmp_path_factory: pytest.TempPathFactory) -> tuple[Recorder, subprocess.CompletedProcess[str], Path]:
+def sim_lcm(tmp_path_factory: pytest.TempPathFactory) -> SimRun:
     stats = tmp_path_factory.mktemp("stats")
     url = private_url()
     rec = Recorder(url)
     try:
-        proc = dany_process("launch", ROOT / "launch" / "sim_lcm.toml", "--url", url, "--duration", str(WALK),
-                            "--stats", stats)
-        out, err = proc.communicate(timeout=WALK + 90)
+        with HostCpu() as host:
+            proc = dany_process("launch", ROOT / "launch" / "sim_lcm.toml", "--url", url, "--duration", str(WALK),
+                                "--stats", stats)
+            out, err = proc.communicate(timeout=WALK + 90)
     finally:
         rec.stop()
-    return rec, subprocess.CompletedProcess(proc.args, proc.returncode, out, err), stats
+    print(f"sim_lcm: {host}")
+    return SimRun(rec, subprocess.CompletedProcess(proc.args, proc.returncode, out, err), stats, host)
 
 
-def test_sim_lcm_runs_and_stops_cleanly(sim_lcm: tuple[Recorder, subprocess.CompletedProcess[str], Path]) -> None:
-    _, proc, _ = sim_lcm
+def test_sim_lcm_runs_and_stops_cleanly(sim_lcm: SimRun) -> None:
+    proc, host = sim_lcm.proc, sim_lcm.host
     assert proc.returncode == 0, proc.stdout + proc.stderr
     assert "Traceback" not in proc.stderr
     started = re.findall(r"^start (\w+) pid=", proc.stdout, re.M)
     assert started == list(NODES)
     assert re.findall(r"^stopped (\w+) code=0", proc.stdout, re.M) == list(reversed(NODES))
     last = {name: line for name, line in re.findall(r"^status (\w+) (.*)$", proc.stdout, re.M)}
-    for name in NODES:
-        assert "state=running" in last[name], last[name]
+    for name in NODES:  # the launcher's last look: heartbeats on time (or late on a starved host)
+        assert "state=running" in last[name] or (host.starved and "state=silent" in last[name]), last[name]
 
 
-def test_every_channel_at_its_rate(sim_lcm: tuple[Recorder, subprocess.CompletedProcess[str], Path]) -> None:
-    rec, _, _ = sim_lcm
+def test_every_channel_at_its_rate(sim_lcm: SimRun) -> None:
+    """Within 10 % of the map files' rates. (On a starved host the ticks the nodes merge publish
+    once: 26 % stolen, 1 kHz became 0.77 kHz.)"""
+    rec, host = sim_lcm.rec, sim_lcm.host
+    for channel, expected in RATES.items():
+        assert len(rec.times(channel)) >= 0.1 * expected * WALK, channel  # there, and steadily
+    realtime_checks(host, "the rates")
     for channel, expected in RATES.items():
         measured = rate(rec.times(channel))
         assert measured == pytest.approx(expected, rel=0.10), f"{channel}: {measured:.1f} Hz, expected {expected}"
 
 
-def test_heartbeats_running_without_faults(sim_lcm: tuple[Recorder, subprocess.CompletedProcess[str], Path]) -> None:
-    rec, _, _ = sim_lcm
+def test_heartbeats_running_without_faults(sim_lcm: SimRun) -> None:
+    """Heartbeats at 10 Hz, running until the clean stop, no decode errors; no faults, no stale
+    input and at most 1 % deadline misses where the host gave the machine its CPUs. On a starved
+    host (the module's doc): a fault only ever a stale input, the rest skipped."""
+    rec, host = sim_lcm.rec, sim_lcm.host
     # The stop goes in reverse order, the gait first: its consumers then rightly see stale inputs.
     stop = min(b.utime for b in rec.decoded("HEARTBEAT_gait") if b.state == 3)
     for name in NODES:
         beats = rec.decoded(f"HEARTBEAT_{name}")
         assert beats[-1].state == 3  # stopping: the clean end
         running = [b for b in beats if b.state == 1]
-        assert len(running) >= 10 * (WALK - 1)
-        assert not [b for b in beats if b.state == 2 and b.utime < stop], f"{name} reported a fault"
+        faults = [b for b in beats if b.state == 2 and b.utime < stop]
         last = running[-1]
-        assert last.decode_errors == 0 and last.stale_inputs == 0, name
+        assert last.decode_errors == 0, name
+        assert all(re.match(r"input '\w+' is stale: no message for", b.last_error) for b in faults), \
+            {b.last_error for b in faults}
+    realtime_checks(host, "heartbeat rates, faults and deadline misses")
+    for name in NODES:
+        beats = rec.decoded(f"HEARTBEAT_{name}")
+        running = [b for b in beats if b.state == 1]
+        faults = [b for b in beats if b.state == 2 and b.utime < stop]
+        last = running[-1]
+        assert len(running) >= 10 * (WALK - 1), f"{name}: {len(running)}"
+        assert not faults, f"{name} reported a fault: {faults[0].last_error} ({host})"
+        assert last.stale_inputs == 0, name
         assert last.deadline_misses <= MISS_ALLOWANCE * last.steps, f"{name}: {last.deadline_misses} misses " \
-                                                                   f"in {last.steps} steps"
+                                                                   f"in {last.steps} steps ({host})"
 
 
-def test_zmp_inside_as_in_lockstep(sim_lcm: tuple[Recorder, subprocess.CompletedProcess[str], Path],
+def test_zmp_inside_as_in_lockstep(sim_lcm: SimRun,
                                    tmp_path: Path) -> None:
     """The ZMP stays inside the support polygon over LCM as in the lockstep walk, within 1
     percentage point. They differ at all because each node samples the latest message of its
     inputs in real time instead of the master's exact order: a tick the gait misses is merged
     into the next (a 2 ms step), and the controller's ZMP sample falls where the robot's 20th
-    step falls, not on the master's grid."""
-    rec, _, _ = sim_lcm
+    step falls, not on the master's grid. On a starved host (the module's doc) the loop runs
+    late and merged: there it is only held to closing the loop (at least 80 %; open loop: 64 %)."""
+    rec, host = sim_lcm.rec, sim_lcm.host
     summary = lockstep_fraction("walk_balance.toml", tmp_path)
     lockstep = float(re.search(r"time the ZMP is inside the support polygon: ([\d.]+)%", summary).group(1)) / 100
     zmp = rec.decoded("ZMP")
-    assert len(zmp) >= 50 * 22
+    assert len(zmp) >= 0.25 * 50 * 22, len(zmp)
     first = zmp[0].utime
     walk = [m for m in zmp if (m.utime - first) * 1e-6 <= 22.0]  # the scenario's 22 s
     inside = sum(m.inside for m in walk) / len(walk)
     assert all(m.valid and m.source == 1 for m in walk)
+    assert inside >= 0.80, f"{inside:.4f} ({host})"
+    realtime_checks(host, "the loop's quality in real time")
+    assert len(zmp) >= 50 * 22
     assert inside >= 0.99
     assert abs(inside - lockstep) <= 0.01, f"LCM {inside:.4f}, lockstep {lockstep:.4f}"
 
 
-def test_source_utime_follows_the_chain(sim_lcm: tuple[Recorder, subprocess.CompletedProcess[str], Path]) -> None:
+def test_source_utime_follows_the_chain(sim_lcm: SimRun) -> None:
     """A balance command carries the sample time of the ZMP it was computed from, and the gait's
     joint commands carry that of the balance command they used: the end-to-end age is measurable."""
-    rec, _, _ = sim_lcm
+    rec, host = sim_lcm.rec, sim_lcm.host
     zmp = {m.source_utime: m.utime for m in rec.decoded("ZMP")}
     balance = rec.decoded("BALANCE_COMMAND")[5:]
     unknown = [b.source_utime for b in balance if b.source_utime not in zmp]
     assert not unknown, f"{len(unknown)} of {len(balance)}: {unknown[:5]} (ZMP {sorted(zmp)[:5]})"
     ages = [b.utime - zmp[b.source_utime] for b in balance]
-    assert 0 < np.median(ages) < 5000  # us
+    assert min(ages) > 0  # us
     commands = rec.decoded("JOINT_COMMAND")[1000:]
     carried = {c.source_utime for c in commands}
     assert carried <= set(zmp) | {0}
+    realtime_checks(host, "the ages and the share of balance commands carried")
+    assert np.median(ages) < 5000  # us
     assert len(carried) >= 40 * (WALK - 3)  # each new balance command reaches the commands
 
 
-def test_stats_files(sim_lcm: tuple[Recorder, subprocess.CompletedProcess[str], Path]) -> None:
+def test_stats_files(sim_lcm: SimRun) -> None:
     import json
 
-    _, _, stats = sim_lcm
+    stats = sim_lcm.stats
     for name in NODES:
         data = json.loads((stats / f"{name}.json").read_text())
         assert data["node"] == name and data["steps"] > 0

@@ -133,7 +133,12 @@ def test_channel_regex_subscribes_to_a_subset() -> None:
     assert doc["subscription"] == "HEARTBEAT_.*|ZMP"
     # without --json: the same tables as text
     assert text.returncode == 0, text.stderr
-    assert re.search(r"^GAIT_STATE\s+gait_state_t\s+\d+\s+(19\d|20\d)\.\d", text.stdout, re.M), text.stdout
+    row = re.search(r"^GAIT_STATE\s+gait_state_t\s+(\d+)\s+(\d+\.\d)\s", text.stdout, re.M)
+    window = re.search(r"^\d+ messages in ([\d.]+) s", text.stdout, re.M)
+    assert row is not None and window is not None, text.stdout
+    # the rate is the count over the window (what arrived: 200 Hz sent, less where the host stalls)
+    assert float(row.group(2)) == pytest.approx(int(row.group(1)) / float(window.group(1)), rel=0.05, abs=0.1)
+    assert int(row.group(1)) > 0
     assert re.search(rf"^MYSTERY\s+\? {UNKNOWN_FINGERPRINT.hex()}", text.stdout, re.M)
     assert re.search(r"^beta\s+fault\s+\d+\s+5\s+1\s+3\s+[\d.]+\s+input ZMP stale", text.stdout, re.M)
 

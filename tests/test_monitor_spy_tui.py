@@ -65,10 +65,23 @@ class Screen:
     def wait_for(self, pattern: str, timeout: float = 15.0) -> str:
         return self.wait(lambda s: re.search(pattern, s, re.M), repr(pattern), timeout)
 
+    def press(self, key: str, predicate: Callable[[str], bool | object], what: str, timeout: float = 20.0) -> str:
+        """key, pressed again every 5 s until predicate holds of the screen (for keys whose repeat
+        does no more than the first press). Why: an app the host starves reads the Escape and the
+        next key at once, and a terminal's ESC followed by a key is that key with Alt; a person
+        who sees nothing happen presses again."""
+        deadline = time.monotonic() + timeout
+        while True:
+            self.keys(key)
+            try:
+                return self.wait(predicate, what, min(5.0, max(0.1, deadline - time.monotonic())))
+            except AssertionError:
+                if time.monotonic() >= deadline:
+                    raise
+
     def filter(self, regex: str) -> str:
         """/ REGEX Enter, waiting for the input box to open and to close."""
-        self.keys("/")
-        self.wait(lambda s: FILTER_BOX in s, "the filter's input box")
+        self.press("/", lambda s: FILTER_BOX in s, "the filter's input box")
         self.keys(regex, literal=True)
         self.wait(lambda s: f"filter /{regex}/" in s, f"the filter /{regex}/ applied")
         self.keys("Enter")
@@ -165,9 +178,8 @@ def test_channels_fields_chart_filter_pause_quit(screen: Screen) -> None:
     # A second field of another channel on the same chart. Escape: back to the channels; / then
     # Escape removes the filter.
     screen.keys("Escape")
-    screen.keys("/")
-    screen.wait(lambda s: FILTER_BOX in s, "the filter's input box")
-    screen.keys("Escape")
+    screen.press("/", lambda s: FILTER_BOX in s, "the filter's input box")
+    screen.press("Escape", lambda s: FILTER_BOX not in s, "the filter's input box closed")
     text = screen.wait(lambda s: set(TEST_RATES) <= set(channel_rows(s)), "every channel again")
     assert "filter /" not in text
     screen.filter("GAIT")

@@ -186,3 +186,6 @@ def add_emulate_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--truth-channel", default="EMULATED_ZMP")
     p.add_argument("--url", default=None, help="LCM URL (default: $LCM_DEFAULT_URL, else LCM's default)")
     p.add_argument("--name", default="emulate", help="process name, for HEARTBEAT_<name> (default emulate)")
+    p.add_argument("--realtime", action="store_true",
+                   help="SCHED_FIFO above every node (the physical robot never waits) and no deep CPU idle; "
+                        "needs root or CAP_SYS_NICE, else it runs on with normal scheduling")

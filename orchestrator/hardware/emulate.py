@@ -29,12 +29,13 @@ from orchestrator.hardware.body import Body
 from orchestrator.hardware.emulated_devices import FootBoard, ServoController
 from orchestrator.hardware.native import Servos
 from orchestrator.hardware.process import FAULT, RUNNING, STOPPING, Process, utime_now
+from orchestrator.lcm.realtime import EMULATOR_PRIORITY
 from orchestrator.robot import load_robot
 
 STEP = 0.001  # s: the body's lockstep
 BOARD_PERIOD = 1.0 / foot_board.RATE_HZ
 TRUTH_PERIOD = 0.020  # s: EMULATED_ZMP, the controller's rate
-MAX_CATCH_UP = 50  # steps; further behind, the missed time is skipped (and counted)
+MAX_CATCH_UP = 1000  # steps (1 s); further behind, the missed time is skipped (and counted)
 
 
 def open_pty(link: Path | None) -> tuple[int, int, str]:
@@ -58,7 +59,7 @@ def open_pty(link: Path | None) -> tuple[int, int, str]:
 
 class Emulator(Process):
     def __init__(self, args: argparse.Namespace) -> None:
-        super().__init__(args.name, args.url)
+        super().__init__(args.name, args.url, EMULATOR_PRIORITY if args.realtime else None)
         self.args = args
         robot = load_robot(args.robot)
         if robot.foot_sensors is None:

@@ -18,6 +18,7 @@ from pathlib import Path
 from typing import Any
 
 from orchestrator.errors import DanyError
+from orchestrator.lcm.realtime import Realtime, precise_timers
 
 HEARTBEAT_PERIOD = 0.1  # s
 STARTING, RUNNING, FAULT, STOPPING = range(4)
@@ -36,7 +37,16 @@ class Process:
     `misses` (late ticks), `errors` (undecodable LCM messages and bad serial data), `stale`
     (watchdog trips, board timeouts)."""
 
-    def __init__(self, name: str, url: str | None) -> None:
+    def __init__(self, name: str, url: str | None, realtime: int | None = None) -> None:
+        """realtime: the SCHED_FIFO priority to run at (None: normal scheduling); taken before
+        LCM starts its receive thread, which inherits the policy."""
+        self.realtime: Realtime | None = None
+        if realtime is not None:
+            self.realtime = Realtime()
+            self.realtime.enter(realtime)
+            for warning in self.realtime.warnings:
+                print(f"{name}: {warning}", file=sys.stderr, flush=True)
+        precise_timers()
         import lcm
 
         from orchestrator.lcm.launch import open_lcm

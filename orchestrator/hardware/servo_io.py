@@ -86,8 +86,9 @@ class Protocol:
 
 
 class ServoIo(Process):
-    def __init__(self, config: ServoIoConfig, url: str | None, stats: Path | None = None) -> None:
-        super().__init__(config.name, url)
+    def __init__(self, config: ServoIoConfig, url: str | None, stats: Path | None = None,
+                 realtime: int | None = None) -> None:
+        super().__init__(config.name, url, realtime)
         self.config, self.stats_path = config, stats
         self.servos = Servos.from_robot(config.robot)
         self.guard = CommandGuard(self.servos, config.max_speed)

@@ -46,8 +46,9 @@ def sensor_index(name: str) -> int:
 
 
 class ZmpSensor(Process):
-    def __init__(self, config: ZmpSensorConfig, url: str | None, stats: Path | None = None) -> None:
-        super().__init__(config.name, url)
+    def __init__(self, config: ZmpSensorConfig, url: str | None, stats: Path | None = None,
+                 realtime: int | None = None) -> None:
+        super().__init__(config.name, url, realtime)
         self.config, self.stats_path = config, stats
         assert config.robot.foot_sensors is not None
         self.sensors = config.robot.foot_sensors

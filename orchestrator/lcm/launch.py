@@ -28,6 +28,7 @@ from typing import IO, Any
 from orchestrator.arguments import POSITIVE
 from orchestrator.errors import DanyError
 from orchestrator.lcm.launch_file import DEFAULT_URL, Launch, NodeSpec, load_launch
+from orchestrator.lcm.receive_buffer import with_receive_buffer
 from orchestrator.scenario import suggestion
 
 POLL = 0.05  # s: the longest turn of the loop, so a node's exit is reported well within 0.5 s
@@ -133,7 +134,8 @@ def node_command(spec: NodeSpec, url: str, stats: Path | None, realtime: bool = 
     """The command line of one node through this interpreter: `dany node` for an FMU, the
     hardware process otherwise."""
     if spec.kind == "emulate":
-        return [sys.executable, "-m", "orchestrator", "emulate", "--url", url, "--name", spec.name, *spec.set]
+        return [sys.executable, "-m", "orchestrator", "emulate", "--url", url, "--name", spec.name, *spec.set,
+                *(["--realtime"] if realtime else [])]
     command = "node" if spec.kind == "fmu" else spec.kind
     cmd = [sys.executable, "-m", "orchestrator", command, str(spec.map), "--url", url, "--name", spec.name]
     if realtime:
@@ -153,7 +155,7 @@ def open_lcm(lcm: ModuleType, url: str) -> Any:
     with tempfile.TemporaryFile() as captured:
         os.dup2(captured.fileno(), 2)
         try:
-            lc, error = lcm.LCM(url), None
+            lc, error = lcm.LCM(with_receive_buffer(url)), None
         except Exception as e:  # RuntimeError("Couldn't create LCM")
             lc, error = None, e
         finally:

@@ -26,9 +26,11 @@ import numpy as np
 from orchestrator.errors import DanyError, SimulationError
 from orchestrator.fmu import KINDS, STATUS_NAMES, Slave, kind_of, start_number
 from orchestrator.lcm.launch import drain_lcm
+from orchestrator.lcm.launch_file import DEFAULT_URL
 from orchestrator.lcm.map_file import SELF, Binding, NodeMap, Publication, Subscription
 from orchestrator.lcm.message_filler import MessageFiller
 from orchestrator.lcm.realtime import PERIODIC_PRIORITY, TRIGGERED_PRIORITY, Realtime, precise_timers
+from orchestrator.lcm.receive_buffer import with_receive_buffer
 from orchestrator.lcm.types import package
 
 HEARTBEAT_PERIOD = 0.1  # s
@@ -117,7 +119,7 @@ class Node:
         import lcm
 
         try:
-            self.lc = lcm.LCM(url) if url else lcm.LCM()
+            self.lc = lcm.LCM(with_receive_buffer(url or os.environ.get("LCM_DEFAULT_URL") or DEFAULT_URL))
         except Exception as e:
             raise DanyError(f"cannot open LCM at '{url or 'the default URL'}': {e}") from None
         self.fd = self.lc.fileno()

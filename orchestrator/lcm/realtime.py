@@ -12,6 +12,11 @@ import struct
 
 # Below the kernel's threaded interrupt handlers (50). A periodic node, the clock of the triggered
 # chain behind it, runs above the triggered nodes, so that its tick preempts them (rate-monotonic).
+# The hardware drivers (servo-io, zmp-sensor) do little per event but sit on the serial ports, so
+# they preempt the FMU nodes, as interrupt-like I/O does. The emulator plays the physical robot,
+# which never waits for the software: it runs above everything of ours.
+EMULATOR_PRIORITY = 46
+DRIVER_PRIORITY = 44
 PERIODIC_PRIORITY = 42
 TRIGGERED_PRIORITY = 40
 

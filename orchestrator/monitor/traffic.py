@@ -26,10 +26,10 @@ from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from itertools import islice
-from pathlib import Path
 from typing import Any
 
 from orchestrator.errors import DanyError
+from orchestrator.lcm.receive_buffer import with_receive_buffer
 
 DEFAULT_URL = "udpm://239.255.76.67:7667?ttl=0"
 QUEUE_CAPACITY = 1_000_000  # messages LCM may hold for us before it drops (its default is 30)
@@ -39,20 +39,6 @@ HISTORY = 500_000  # messages kept per channel at most (the window's; a guard ag
 def default_url(url: str | None = None) -> str:
     """--url, else $LCM_DEFAULT_URL, else the loopback group."""
     return url or os.environ.get("LCM_DEFAULT_URL") or DEFAULT_URL
-
-
-def with_receive_buffer(url: str) -> str:
-    """A udpm URL with a large socket receive buffer (`recv_buf_size`, unless the URL sets one):
-    the kernel's default (net.core.rmem_default, 208 KiB here) holds about 200 datagrams, 20 ms at
-    10,000 messages/s, and whatever arrives while LCM's receive thread waits longer for a core is
-    dropped. Asked for: net.core.rmem_max (the most the kernel grants), at most 16 MiB."""
-    if not url.startswith("udpm://") or "recv_buf_size=" in url:
-        return url
-    try:
-        size = min(int(Path("/proc/sys/net/core/rmem_max").read_text()), 16 << 20)
-    except (OSError, ValueError):
-        size = 4 << 20
-    return f"{url}{'&' if '?' in url else '?'}recv_buf_size={size}"
 
 
 class _Channel:
