@@ -184,14 +184,16 @@ def test_stats_files(sim_lcm: SimRun) -> None:
 
 def test_sim_nn_follows_the_reference_as_in_lockstep(tmp_path: Path) -> None:
     """The same controller on the NN plant node: after the first step the plant's ZMP stays as
-    close to the gait's reference as in scenarios/balance_nn.toml."""
+    close to the gait's reference as in scenarios/balance_nn.toml (on a starved host, see the
+    module's doc: the median error; the largest is a real-time check)."""
     summary = lockstep_fraction("balance_nn.toml", tmp_path)
     lockstep = float(re.search(r"largest \|zmp_ref - zmp\| .*?: ([\d.]+)", summary).group(1))
     url = private_url()
     rec = Recorder(url)
     try:
-        proc = dany_process("launch", ROOT / "launch" / "sim_nn.toml", "--url", url, "--duration", "12")
-        out, err = proc.communicate(timeout=100)
+        with HostCpu() as host:
+            proc = dany_process("launch", ROOT / "launch" / "sim_nn.toml", "--url", url, "--duration", "12")
+            out, err = proc.communicate(timeout=100)
     finally:
         rec.stop()
     assert proc.returncode == 0, out + err
@@ -207,6 +209,8 @@ def test_sim_nn_follows_the_reference_as_in_lockstep(tmp_path: Path) -> None:
         if i >= 0 and (m.utime - start) * 1e-6 > 2.5:
             errors.append(abs(ref[i] - m.ctrl_y))
     assert len(errors) > 400
+    assert np.median(errors) <= lockstep + 0.01, f"LCM median {np.median(errors):.4f} m ({host})"
+    realtime_checks(host, "the largest error")
     assert max(errors) <= lockstep + 0.01, f"LCM {max(errors):.4f} m, lockstep {lockstep:.4f} m"
 
 

@@ -15,7 +15,7 @@ from typing import Any
 import pytest
 
 from tests.conftest import ROOT
-from tests.lcm_helpers import dany_process, private_url
+from tests.lcm_helpers import HostCpu, dany_process, private_url, realtime_checks
 from tests.spy_publisher import SIM_LCM_RATES, TEST_RATES, UNKNOWN_FINGERPRINT, message
 
 pytestmark = pytest.mark.usefixtures("lcm_multicast")  # LCM multicast loops back (conftest)
@@ -175,7 +175,8 @@ def test_a_bad_url_is_an_error() -> None:
 
 def test_acceptance_sim_lcm_every_channel_at_its_rate() -> None:
     """The sim-over-LCM launch (launch/sim_lcm.toml) watched by `dany spy --once --json --after 3`:
-    every channel of the launch at the rate its map file gives, every node running."""
+    every channel of the launch at the rate its map file gives, every node running. (The rates and
+    the states only where the host gave the machine its CPUs meanwhile: tests/lcm_helpers.HostCpu.)"""
     url = private_url()
     launch = dany_process("launch", ROOT / "launch" / "sim_lcm.toml", "--duration", "8", "--url", url)
     try:
@@ -187,21 +188,25 @@ def test_acceptance_sim_lcm_every_channel_at_its_rate() -> None:
                 break
         assert line.startswith("start gait "), "the launch did not start its gait"
         time.sleep(1.5)  # the walk runs
-        proc = spy("--once", "--json", "--after", "3", "--url", url)
+        with HostCpu() as host:
+            proc = spy("--once", "--json", "--after", "3", "--url", url)
     finally:
         launch.communicate(timeout=60)
     assert launch.returncode == 0
     assert proc.returncode == 0, proc.stderr
     doc = json.loads(proc.stdout)
-    for name, (type_name, hz) in SIM_LCM_RATES.items():
+    for name, (type_name, _) in SIM_LCM_RATES.items():
         ch = doc["channels"].get(name)
         assert ch is not None, f"{name} not reported: {sorted(doc['channels'])}"
         assert ch["type"] == type_name and ch["error"] is None, name
-        assert ch["rate"] == pytest.approx(hz, rel=0.10), f"{name}: {ch['rate']:.1f} Hz, expected {hz}"
         assert ch["bandwidth"] == pytest.approx(ch["rate"] * ch["size"], rel=0.02), name
+    assert doc["channels"]["ZMP"]["message"]["valid"] is True
+    realtime_checks(host, "the rates and the node states")
+    for name, (_, hz) in SIM_LCM_RATES.items():
+        rate = doc["channels"][name]["rate"]
+        assert rate == pytest.approx(hz, rel=0.10), f"{name}: {rate:.1f} Hz, expected {hz}"
     nodes = {n["node"]: n["state"] for n in doc["nodes"]}
     assert nodes == dict.fromkeys(("fuzzy", "gait", "kinematics", "pendulum", "robot", "servo"), "running")
-    assert doc["channels"]["ZMP"]["message"]["valid"] is True
 
 
 # --- the pieces, without traffic -------------------------------------------------------------------
