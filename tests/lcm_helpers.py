@@ -178,7 +178,7 @@ class HostCpu:
 
         with HostCpu() as host:
             ...run...
-        if host.starved: ...  # hold real-time quality to what a starved host delivers"""
+        realtime_checks(host)  # skips the rest of the test where the host starved the run"""
 
     def __init__(self) -> None:
         self.steal = 0.0

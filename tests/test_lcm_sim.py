@@ -107,20 +107,18 @@ def test_heartbeats_running_without_faults(sim_lcm: SimRun) -> None:
     rec, host = sim_lcm.rec, sim_lcm.host
     # The stop goes in reverse order, the gait first: its consumers then rightly see stale inputs.
     stop = min(b.utime for b in rec.decoded("HEARTBEAT_gait") if b.state == 3)
+    nodes = {}  # name: (running beats, faults before the stop)
     for name in NODES:
         beats = rec.decoded(f"HEARTBEAT_{name}")
         assert beats[-1].state == 3  # stopping: the clean end
         running = [b for b in beats if b.state == 1]
         faults = [b for b in beats if b.state == 2 and b.utime < stop]
-        last = running[-1]
-        assert last.decode_errors == 0, name
+        assert running[-1].decode_errors == 0, name
         assert all(re.match(r"input '\w+' is stale: no message for", b.last_error) for b in faults), \
             {b.last_error for b in faults}
+        nodes[name] = running, faults
     realtime_checks(host, "heartbeat rates, faults and deadline misses")
-    for name in NODES:
-        beats = rec.decoded(f"HEARTBEAT_{name}")
-        running = [b for b in beats if b.state == 1]
-        faults = [b for b in beats if b.state == 2 and b.utime < stop]
+    for name, (running, faults) in nodes.items():
         last = running[-1]
         assert len(running) >= 10 * (WALK - 1), f"{name}: {len(running)}"
         assert not faults, f"{name} reported a fault: {faults[0].last_error} ({host})"

@@ -18,7 +18,7 @@ from pathlib import Path
 from typing import Any
 
 from orchestrator.errors import DanyError
-from orchestrator.lcm.realtime import Realtime, precise_timers
+from orchestrator.lcm.realtime import enter_realtime, precise_timers
 
 HEARTBEAT_PERIOD = 0.1  # s
 STARTING, RUNNING, FAULT, STOPPING = range(4)
@@ -40,12 +40,7 @@ class Process:
     def __init__(self, name: str, url: str | None, realtime: int | None = None) -> None:
         """realtime: the SCHED_FIFO priority to run at (None: normal scheduling); taken before
         LCM starts its receive thread, which inherits the policy."""
-        self.realtime: Realtime | None = None
-        if realtime is not None:
-            self.realtime = Realtime()
-            self.realtime.enter(realtime)
-            for warning in self.realtime.warnings:
-                print(f"{name}: {warning}", file=sys.stderr, flush=True)
+        self.realtime = enter_realtime(realtime, f"{name}: ") if realtime is not None else None
         precise_timers()
         import lcm
 

@@ -25,12 +25,11 @@ import numpy as np
 
 from orchestrator.errors import DanyError, SimulationError
 from orchestrator.fmu import KINDS, STATUS_NAMES, Slave, kind_of, start_number
-from orchestrator.lcm.launch import drain_lcm
+from orchestrator.lcm.launch import drain_lcm, open_lcm
 from orchestrator.lcm.launch_file import DEFAULT_URL
 from orchestrator.lcm.map_file import SELF, Binding, NodeMap, Publication, Subscription
 from orchestrator.lcm.message_filler import MessageFiller
-from orchestrator.lcm.realtime import PERIODIC_PRIORITY, TRIGGERED_PRIORITY, Realtime, precise_timers
-from orchestrator.lcm.receive_buffer import with_receive_buffer
+from orchestrator.lcm.realtime import PERIODIC_PRIORITY, TRIGGERED_PRIORITY, Realtime, enter_realtime, precise_timers
 from orchestrator.lcm.types import package
 
 HEARTBEAT_PERIOD = 0.1  # s
@@ -112,16 +111,11 @@ class Node:
         self.map, self.name, self.stats_path = node_map, node_map.name, stats
         self.realtime: Realtime | None = None
         if realtime:  # before LCM starts its receive thread, which inherits the policy
-            self.realtime = Realtime()
-            self.realtime.enter(TRIGGERED_PRIORITY if node_map.trigger else PERIODIC_PRIORITY)
-            for warning in self.realtime.warnings:
-                print(f"node {self.name}: warning: {warning}", file=sys.stderr, flush=True)
+            self.realtime = enter_realtime(TRIGGERED_PRIORITY if node_map.trigger else PERIODIC_PRIORITY,
+                                           f"node {self.name}: ")
         import lcm
 
-        try:
-            self.lc = lcm.LCM(with_receive_buffer(url or os.environ.get("LCM_DEFAULT_URL") or DEFAULT_URL))
-        except Exception as e:
-            raise DanyError(f"cannot open LCM at '{url or 'the default URL'}': {e}") from None
+        self.lc = open_lcm(lcm, url or DEFAULT_URL)
         self.fd = self.lc.fileno()
         self.wakeup, self.wakeup_write = os.pipe()
         os.set_blocking(self.wakeup, False)

@@ -45,6 +45,18 @@ class Realtime:
             self._latency_fd = None
 
 
+def enter_realtime(priority: int, prefix: str = "") -> Realtime:
+    """Realtime entered at `priority`, what could not be had printed on stderr as
+    '<prefix>warning: ...'. Call it before LCM is opened: its receive thread inherits the policy."""
+    import sys
+
+    realtime = Realtime()
+    realtime.enter(priority)
+    for warning in realtime.warnings:
+        print(f"{prefix}warning: {warning}", file=sys.stderr, flush=True)
+    return realtime
+
+
 def precise_timers() -> None:
     """Linux rounds the timeouts of a normal process up by its timer slack (50 us by default); a 1 us
     slack makes the wake-ups land on the deadlines. Needs no privilege."""

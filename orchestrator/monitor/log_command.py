@@ -53,14 +53,9 @@ def run(args: argparse.Namespace) -> int:
             print(f"logging {url} to {logger.writer.path}", flush=True)
 
     if args.realtime:  # before LCM is opened: its receive thread inherits the policy
-        import sys
+        from orchestrator.lcm.realtime import TRIGGERED_PRIORITY, enter_realtime
 
-        from orchestrator.lcm.realtime import TRIGGERED_PRIORITY, Realtime
-
-        realtime = Realtime()
-        realtime.enter(TRIGGERED_PRIORITY)
-        for warning in realtime.warnings:
-            print(f"warning: {warning}", file=sys.stderr)
+        enter_realtime(TRIGGERED_PRIORITY)
     recording = record(url, logger, args.channel, args.invert, args.duration, args.queue, started)
     if not args.quiet:
         for line in describe(recording):
