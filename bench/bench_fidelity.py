@@ -1,6 +1,7 @@
 """Fidelity figures of issue 12, from the scenarios' own summaries: the lateral ZMP chatter and the
 ankle-torque and ZMP-inside fractions of walk_balance, and the ZMP-inside fraction of the faster
-walk_preview; each run as shipped (acceleration filters as set there) and with the filters off."""
+walk_preview; each run as shipped (the acceleration filters off, the targets' condition) and, for
+comparison, with the 0.2 s sensor low-pass in the pendulum and the virtual robot."""
 
 from __future__ import annotations
 
@@ -11,7 +12,7 @@ import tempfile
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
-FILTERS_OFF = ["--set", "pendulum.acceleration_filter=0", "--set", "robot.acceleration_filter=0"]
+FILTERED = ["--set", "pendulum.acceleration_filter=0.2", "--set", "robot.acceleration_filter=0.2"]
 # (scenario, report label, what it is, target, lower is better); the targets are issue 12's
 FIGURES = [
     ("walk_balance", "lateral ZMP chatter", "chatter_m", 0.001, True),
@@ -34,7 +35,8 @@ def summary(scenario: str, extra: list[str], out: Path) -> dict[str, float]:
 
 def main() -> int:
     with tempfile.TemporaryDirectory() as tmp:
-        for label, extra in (("as shipped", []), ("acceleration filters off", FILTERS_OFF)):
+        conditions = (("as shipped, acceleration filters off", []), ("with 0.2 s acceleration filters", FILTERED))
+        for label, extra in conditions:
             runs = {name: summary(name, extra, Path(tmp)) for name in ("walk_balance", "walk_preview")}
             print(f"fidelity, {label}:")
             for scenario, key, name, target, lower in FIGURES:
@@ -42,7 +44,7 @@ def main() -> int:
                 met = value <= target if lower else value >= target
                 print(f"  {scenario} {name}: {value:.4g} (target {'<=' if lower else '>='} {target:g}: "
                       f"{'met' if met else 'missed'})")
-                tag = "shipped" if not extra else "filters_off"
+                tag = "shipped" if not extra else "filtered"
                 print(f"BENCH name=fidelity_{scenario}_{name}_{tag} value={value:.6g} target={target:g} "
                       f"met={int(met)}")
     return 0

@@ -35,6 +35,27 @@ def test_the_fuzzy_controller_keeps_the_zmp_inside(tmp_path: Path) -> None:
     assert table.columns["gait.done"][-1] == 1
 
 
+@pytest.mark.parametrize("scenario", ["walk_balance", "walk_open_loop"])
+def test_the_balance_walks_run_on_the_raw_zmp(scenario: str) -> None:
+    """Issue 12: no acceleration low-pass in the virtual robot or the pendulum (the parameter
+    unset, its default 0, or 0): the ZMP the figures are measured on is the physics' own."""
+    import tomllib
+
+    fmus = tomllib.loads((ROOT / "scenarios" / f"{scenario}.toml").read_text())["fmus"]
+    for name in ("robot", "pendulum"):
+        assert fmus[name].get("parameters", {}).get("acceleration_filter", 0) == 0, name
+
+
+def test_read_raw_the_zmp_makes_the_controller_limit_cycle(tmp_path: Path) -> None:
+    """Why the controller low-passes what it reads (docs/fuzzy.md): without zmp_filter the PD,
+    sampling the raw multi-body ZMP every 20 ms, oscillates (about 3 Hz) and the ZMP leaves the
+    polygon for a fifth of the walk; the shipped 0.2 s keeps it inside >= 99 % (above)."""
+    result = dany("run", "scenarios/walk_balance.toml", "-o", tmp_path, "--set", "fuzzy.zmp_filter=0")
+    assert result.returncode == 0, result.stderr
+    table = ResultTable(tmp_path / "walk_balance.csv")
+    assert table.columns["robot.zmp_inside"].mean() < 0.9
+
+
 def test_without_the_controller_the_zmp_leaves(tmp_path: Path) -> None:
     inside, table, stdout = run(tmp_path, "walk_open_loop")
     assert inside == pytest.approx(table.columns["robot.zmp_inside"].mean(), abs=1e-4)

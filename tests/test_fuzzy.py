@@ -593,6 +593,30 @@ def test_disabled_controller_keeps_M0(new_slave: Callable[[], FuzzySlave]) -> No
     assert [r["de"] for r in rows] == pytest.approx([0.0, -0.03, 0.05])
 
 
+def test_zmp_filter_low_passes_the_measured_zmp_only(new_slave: Callable[[], FuzzySlave]) -> None:
+    """zmp_filter = tau: the measured ZMP through y += (1 - exp(-h/tau)) (z - y) at each sample,
+    started at the ZMP of initialisation; the reference is not filtered. Hand-derived: the ZMP
+    steps from 0 to 0.03 m and stays, so after k samples of h the filtered ZMP is
+    0.03 (1 - exp(-k h / tau)), and e = zmp_ref - that; de is the change of e. Uneven steps (h =
+    0.02 then 0.01 s) follow exp(-sum h / tau). With the controller disabled M stays M0."""
+    tau, z = 0.2, 0.03
+    slave = new_slave()
+    assert slave.start({"zmp_filter": tau, "enabled": False}, zmp_ref=0.01, zmp=0.0) == fmi2OK
+    steps = [0.02, 0.02, 0.02, 0.01, 0.01, 0.04]
+    rows = [slave.step(zmp_ref=0.01, zmp=z, h=h) for h in steps]
+    elapsed = np.cumsum(steps)
+    e = 0.01 - z * (1 - np.exp(-elapsed / tau))
+    assert [r["e"] for r in rows] == pytest.approx(list(e), abs=1e-15)
+    assert [r["de"] for r in rows] == pytest.approx(list(np.diff(np.concatenate([[0.01], e]))), abs=1e-15)
+    # A step of the reference reaches e at once: only the measurement is filtered.
+    assert slave.step(zmp_ref=0.05, zmp=z, h=0.02)["e"] == pytest.approx(
+        0.05 - z * (1 - np.exp(-(elapsed[-1] + 0.02) / tau)), abs=1e-15)
+    # zmp_filter = 0 (the default): the raw sample.
+    raw = new_slave()
+    assert raw.start({"enabled": False}, zmp_ref=0.01, zmp=0.0) == fmi2OK
+    assert raw.step(zmp_ref=0.01, zmp=z)["e"] == pytest.approx(0.01 - z, abs=1e-15)
+
+
 def test_fmu_sampled_defuzzification(new_slave: Callable[[], FuzzySlave]) -> None:
     rng = np.random.default_rng(8)
     zmp_ref, zmp = np.zeros(41), rng.uniform(-0.06, 0.06, size=41)
@@ -660,10 +684,12 @@ INFEASIBLE = [
     ({"M0": 0.5}, "infeasible parameter M0 = 0.5 rad: must be within [M_min, M_max] = [-0.4, 0.4] rad"),
     ({"defuzz_resolution": -3}, "infeasible parameter defuzz_resolution = -3: must be >= 0"),
     ({"fcl_file": ""}, "fcl_file: is empty"),
+    ({"zmp_filter": -0.1}, "infeasible parameter zmp_filter = -0.1 s: must be finite and >= 0"),
 ]
 
 
-@pytest.mark.parametrize(("params", "message"), INFEASIBLE, ids=[next(iter(p)) for p, _ in INFEASIBLE])
+@pytest.mark.parametrize(("params", "message"), INFEASIBLE,
+                         ids=[f"{next(iter(p))}={next(iter(p.values()))}" for p, _ in INFEASIBLE])
 def test_infeasible_parameters_are_errors(new_slave: Callable[[], FuzzySlave], params: dict[str, Any],
                                           message: str) -> None:
     slave = new_slave()

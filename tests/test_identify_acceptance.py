@@ -30,8 +30,12 @@ def free_run_nrmse(weights: Path, m: np.ndarray, zmp: np.ndarray) -> float:
 @pytest.fixture(scope="module")
 def identified(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, Path]:
     out = tmp_path_factory.mktemp("acceptance")
-    for scenario in ("identify_record", "walk_balance"):
-        done = dany("run", ROOT / "scenarios" / f"{scenario}.toml", "-o", out, timeout=300)
+    # The held-out walk as the recording's loop runs (identify_record.toml, docs/identification.md):
+    # the 0.2 s sensor low-pass and the controller reading that ZMP at once; walk_balance as shipped
+    # runs on the raw ZMP, with a controller that low-passes what it reads.
+    heldout = ["--set", "robot.acceleration_filter=0.2", "--set", "fuzzy.Ge=30", "--set", "fuzzy.zmp_filter=0"]
+    for scenario, sets in (("identify_record", []), ("walk_balance", heldout)):
+        done = dany("run", ROOT / "scenarios" / f"{scenario}.toml", "-o", out, *sets, timeout=300)
         assert done.returncode == 0, done.stderr
     models = out / "models"
     done = dany("identify", out / "identify_record.csv", "--heldout", out / "walk_balance.csv", "--algorithms",

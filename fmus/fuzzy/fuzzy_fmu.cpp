@@ -5,6 +5,7 @@
 #include "dany/fcl.hpp"
 #include "dany/fmu/model.hpp"
 #include "dany/fuzzy_pd.hpp"
+#include "dany/measured_zmp.hpp"
 
 #include <filesystem>
 #include <optional>
@@ -38,7 +39,7 @@ class FuzzyModel : public Model {
     t.input("zmp", zmp_).unit("m").description("lateral ZMP in the same frame (robot.zmp_ctrl.y or zmp_plant.zmp)");
     t.output("M", M_).unit("rad").depends_on({})
         .description("balance output M(k) = clamp(M(k-1) + dU(k), M_min, M_max) (to gait.balance.M)");
-    t.output("e", e_).unit("m").depends_on({}).description("error zmp_ref - zmp of the last sample");
+    t.output("e", e_).unit("m").depends_on({}).description("error zmp_ref - zmp of the last sample (zmp through zmp_filter)");
     t.output("de", de_).unit("m").depends_on({}).description("change of the error since the sample before");
     t.output("dU", dU_).unit("rad").depends_on({}).description("the last increment Gdu * du, before the clamp");
     t.parameter("Ge", p_.Ge).unit("1/m").description("error gain: e_n = clip(Ge e, -1, 1)");
@@ -50,6 +51,8 @@ class FuzzyModel : public Model {
     t.parameter("enabled", p_.enabled).description("false: the controller is off and M stays M0");
     t.parameter("defuzz_resolution", p_.defuzz_resolution)
         .description("0: exact centroid; N > 0: centroid sampled on N points (for comparison with other engines)");
+    t.parameter("zmp_filter", p_.zmp_filter).unit("s")
+        .description("time constant of a first-order low-pass on the measured zmp before e is formed (0: the raw sample)");
     t.parameter("fcl_file", fcl_file_)
         .description("the FCL rule base: a file in resources/, or a path (absolute, or relative to the working directory)");
     t.default_experiment({0, 10, 0.02, 0});
@@ -65,6 +68,8 @@ class FuzzyModel : public Model {
       log.error(e.what());
       return Status::Error;
     }
+    measured_ = f::MeasuredZmp(p_.zmp_filter);
+    measured_.reset(zmp_);
     pd_->reset(zmp_ref_ - zmp_);
     publish();
     return Status::OK;
@@ -78,8 +83,8 @@ class FuzzyModel : public Model {
     }
   }
 
-  Status do_step(double, double, Logger&) override {
-    pd_->step(zmp_ref_ - zmp_);
+  Status do_step(double, double h, Logger&) override {
+    pd_->step(zmp_ref_ - measured_.step(zmp_, h));
     publish();
     return Status::OK;
   }
@@ -110,6 +115,7 @@ class FuzzyModel : public Model {
   f::PdParameters p_;
   std::string fcl_file_ = kDefaultFcl;
   std::optional<f::IncrementalFuzzyPd> pd_;
+  f::MeasuredZmp measured_;
 };
 
 }  // namespace

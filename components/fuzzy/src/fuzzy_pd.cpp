@@ -43,6 +43,10 @@ std::vector<std::string> parameter_errors(const PdParameters& p) {
     errors.push_back("infeasible parameter M0 = " + fmt(p.M0) + " rad: must be within [M_min, M_max] = [" +
                      fmt(p.M_min) + ", " + fmt(p.M_max) + "] rad");
   }
+  if (!(std::isfinite(p.zmp_filter) && p.zmp_filter >= 0)) {
+    errors.push_back("infeasible parameter zmp_filter = " + fmt(p.zmp_filter) +
+                     " s: must be finite and >= 0 (0: the raw ZMP)");
+  }
   if (p.defuzz_resolution < 0) {
     errors.push_back("infeasible parameter defuzz_resolution = " + std::to_string(p.defuzz_resolution) +
                      ": must be >= 0 (0: exact centroid, N > 0: N samples)");

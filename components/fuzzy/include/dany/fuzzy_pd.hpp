@@ -26,6 +26,7 @@ struct PdParameters {
   double M0 = 0;        // [rad] M before the first sample
   bool enabled = true;  // false: M stays M0
   int defuzz_resolution = 0;  // 0: exact centroid; N > 0: sampled on N points
+  double zmp_filter = 0;      // [s] time constant of the measured ZMP's low-pass (measured_zmp.hpp); 0: off
 };
 
 // One message per infeasible parameter, naming it and its limit; empty if all are feasible.
