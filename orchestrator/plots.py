@@ -214,7 +214,8 @@ def _robust_limits(frame: np.ndarray, signal: np.ndarray, margin: float = 0.02) 
 
 def plot_zmp(table: ResultTable, out: Path) -> bool:
     """The ZMP inside the support polygon: lateral (y) over time with the polygon's bounds, the
-    controller's view (reference, ZMP in the gait's frame, the balance command M), and the top
+    controller's view (reference, ZMP in the gait's frame, the ZMP as the controller read it, the
+    balance command M), and the top
     view (x-y) of the ZMP path over the soles that supported it."""
     robot = table.find_prefix("zmp_inside")
     bounds = [f"{robot}support.{b}" for b in ("x_min", "x_max", "y_min", "y_max")] if robot is not None else []
@@ -244,6 +245,10 @@ def plot_zmp(table: ResultTable, out: Path) -> bool:
         control.plot(t, table.columns[f"{ref}zmp_ref.y"], "--", color="tab:green", lw=1.2, label="zmp_ref.y (gait)")
     if table.has(f"{robot}zmp_ctrl.y"):
         control.plot(t, table.columns[f"{robot}zmp_ctrl.y"], color="k", lw=1, label="ZMP y, gait frame")
+    filtered = table.find_prefix("zmp_filtered")
+    if filtered is not None:  # the fuzzy controller's view: its input through zmp_filter, each sample held
+        control.plot(t, table.columns[f"{filtered}zmp_filtered"], color="tab:orange", lw=1.2,
+                     label="ZMP as the controller read it")
     if table.has(f"{robot}zmp_ctrl.y"):
         control.set_ylim(*_robust_limits(np.concatenate([y0 - y0.mean(), y1 - y1.mean()]),
                                          table.columns[f"{robot}zmp_ctrl.y"]))

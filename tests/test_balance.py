@@ -27,12 +27,26 @@ def run(tmp_path: Path, scenario: str) -> tuple[float, ResultTable, str]:
     return float(match.group(1)) / 100, table, result.stdout
 
 
-def test_the_fuzzy_controller_keeps_the_zmp_inside(tmp_path: Path) -> None:
+def test_the_fuzzy_controller_keeps_the_zmp_inside(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     inside, table, _ = run(tmp_path, "walk_balance")
     assert inside == pytest.approx(table.columns["robot.zmp_inside"].mean(), abs=1e-4)
     assert inside >= 0.99
     assert abs(table.columns["fuzzy.M"]).max() > 0.1  # it does sway the torso
     assert table.columns["gait.done"][-1] == 1
+    # What the controller read: the raw ZMP of each 20 ms sample through the scenario's 0.2 s
+    # first-order lag, z_f(k) = z_f(k-1) + (1 - exp(-0.02/0.2)) (zmp(k) - z_f(k-1)), recomputed here.
+    z, zf = table.columns["fuzzy.zmp"], table.columns["fuzzy.zmp_filtered"]
+    samples = np.arange(40, len(zf), 20)
+    predicted = zf[samples - 20] + (1 - np.exp(-0.02 / 0.2)) * (z[samples] - zf[samples - 20])
+    np.testing.assert_allclose(zf[samples], predicted, rtol=0, atol=1e-12)
+    # dany plot draws it in the controller's panel of the ZMP plot.
+    from orchestrator import plots
+
+    drawn: list = []
+    monkeypatch.setattr(plots, "_save", lambda fig, out: drawn.append(fig))
+    assert plots.plot_zmp(table, tmp_path / "zmp.png")
+    lines = {line.get_label(): line for ax in drawn[0].axes for line in ax.get_lines()}
+    np.testing.assert_array_equal(lines["ZMP as the controller read it"].get_ydata(), zf)
 
 
 @pytest.mark.parametrize("scenario", ["walk_balance", "walk_open_loop"])

@@ -466,7 +466,7 @@ class FuzzySlave:
         return status_of(self.fmu.exitInitializationMode)
 
     def outputs(self) -> dict[str, float]:
-        names = ("M", "e", "de", "dU")
+        names = ("M", "e", "de", "dU", "zmp_filtered")
         values = self.fmu.getReal([self.variables[n].valueReference for n in names])
         return dict(zip(names, values, strict=True))
 
@@ -502,8 +502,9 @@ def test_fmu_interface(description: Any) -> None:
     monitoring outputs have no direct feedthrough (no algebraic loop through the gait)."""
     v = {x.name: x for x in description.modelVariables}
     assert {n for n, x in v.items() if x.causality == "input"} == {"zmp_ref", "zmp"}
-    assert {n for n, x in v.items() if x.causality == "output"} == {"M", "e", "de", "dU"}
+    assert {n for n, x in v.items() if x.causality == "output"} == {"M", "e", "de", "dU", "zmp_filtered"}
     assert v["M"].unit == "rad" and v["dU"].unit == "rad" and v["zmp"].unit == "m" and v["e"].unit == "m"
+    assert v["zmp_filtered"].unit == "m" and v["zmp_filter"].unit == "s" and v["zmp_filter"].start == "0"
     for name, value in ref.DEFAULTS.items():
         start = v[name].start
         assert float(start == "true" if v[name].type == "Boolean" else start) == value, name
@@ -549,7 +550,7 @@ def test_incremental_pd_hand_sequence(new_slave: Callable[[], FuzzySlave]) -> No
       6     0.1     0        1     0      PB+ZE=PB    8/9    -0.02667      -0.04667"""
     slave = new_slave()
     assert slave.start(HAND_GAINS) == fmi2OK
-    assert slave.outputs() == {"M": 0.0, "e": 0.0, "de": 0.0, "dU": 0.0}
+    assert slave.outputs() == {"M": 0.0, "e": 0.0, "de": 0.0, "dU": 0.0, "zmp_filtered": 0.0}
     rows = [slave.step(zmp_ref=e, zmp=0.0) for e in (1 / 60, 1 / 60, 0.0, -1 / 30, 0.1, 0.1)]
     expected = [(1 / 60, 1 / 60, -0.02, -0.02), (1 / 60, 0.0, -0.01, -0.03), (0.0, -1 / 60, 0.01, -0.02),
                 (-1 / 30, -1 / 30, 0.08 / 3, -0.02 + 0.08 / 3), (0.1, 0.1 + 1 / 30, -0.08 / 3, -0.02),
@@ -598,7 +599,8 @@ def test_zmp_filter_low_passes_the_measured_zmp_only(new_slave: Callable[[], Fuz
     started at the ZMP of initialisation; the reference is not filtered. Hand-derived: the ZMP
     steps from 0 to 0.03 m and stays, so after k samples of h the filtered ZMP is
     0.03 (1 - exp(-k h / tau)), and e = zmp_ref - that; de is the change of e. Uneven steps (h =
-    0.02 then 0.01 s) follow exp(-sum h / tau). With the controller disabled M stays M0."""
+    0.02 then 0.01 s) follow exp(-sum h / tau); zmp_filtered reports the filtered ZMP. With the
+    controller disabled M stays M0."""
     tau, z = 0.2, 0.03
     slave = new_slave()
     assert slave.start({"zmp_filter": tau, "enabled": False}, zmp_ref=0.01, zmp=0.0) == fmi2OK
@@ -607,6 +609,7 @@ def test_zmp_filter_low_passes_the_measured_zmp_only(new_slave: Callable[[], Fuz
     elapsed = np.cumsum(steps)
     e = 0.01 - z * (1 - np.exp(-elapsed / tau))
     assert [r["e"] for r in rows] == pytest.approx(list(e), abs=1e-15)
+    assert [r["zmp_filtered"] for r in rows] == pytest.approx(list(0.01 - e), abs=1e-15)
     assert [r["de"] for r in rows] == pytest.approx(list(np.diff(np.concatenate([[0.01], e]))), abs=1e-15)
     # A step of the reference reaches e at once: only the measurement is filtered.
     assert slave.step(zmp_ref=0.05, zmp=z, h=0.02)["e"] == pytest.approx(
@@ -614,7 +617,8 @@ def test_zmp_filter_low_passes_the_measured_zmp_only(new_slave: Callable[[], Fuz
     # zmp_filter = 0 (the default): the raw sample.
     raw = new_slave()
     assert raw.start({"enabled": False}, zmp_ref=0.01, zmp=0.0) == fmi2OK
-    assert raw.step(zmp_ref=0.01, zmp=z)["e"] == pytest.approx(0.01 - z, abs=1e-15)
+    raw_row = raw.step(zmp_ref=0.01, zmp=z)
+    assert raw_row["e"] == pytest.approx(0.01 - z, abs=1e-15) and raw_row["zmp_filtered"] == z
 
 
 def test_fmu_sampled_defuzzification(new_slave: Callable[[], FuzzySlave]) -> None:

@@ -41,7 +41,7 @@ VALUES: dict[str, dict[str, object]] = {
     },
     "balance_command_t": {
         "utime": 1767225600001002, "seq": 1002, "source_utime": 1767225600000002,
-        "M": -0.0523598775598299, "e": 0.0125, "de": -0.0015625, "dU": -0.00390625,
+        "M": -0.0523598775598299, "e": 0.0125, "de": -0.0015625, "dU": -0.00390625, "zmp_filtered": -0.0234375,
     },
     "estop_t": {
         "utime": 1767225600002003, "seq": 3, "source_utime": 1767225600002003,
@@ -311,7 +311,8 @@ def test_the_fingerprints_are_distinct() -> None:
 def test_hand_computed_fingerprint() -> None:
     # balance_command_t, member by member as written in its .lcm file.
     members = [("utime", "int64_t", ()), ("seq", "int64_t", ()), ("source_utime", "int64_t", ()),
-               ("M", "double", ()), ("e", "double", ()), ("de", "double", ()), ("dU", "double", ())]
+               ("M", "double", ()), ("e", "double", ()), ("de", "double", ()), ("dU", "double", ()),
+               ("zmp_filtered", "double", ())]
     assert fingerprint(members) == types.message_type("balance_command_t").fingerprint
     # servo_pulse_t: a fixed-size array; its constants do not take part.
     members = [("utime", "int64_t", ()), ("seq", "int64_t", ()), ("source_utime", "int64_t", ()),

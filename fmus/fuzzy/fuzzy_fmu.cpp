@@ -42,6 +42,8 @@ class FuzzyModel : public Model {
     t.output("e", e_).unit("m").depends_on({}).description("error zmp_ref - zmp of the last sample (zmp through zmp_filter)");
     t.output("de", de_).unit("m").depends_on({}).description("change of the error since the sample before");
     t.output("dU", dU_).unit("rad").depends_on({}).description("the last increment Gdu * du, before the clamp");
+    t.output("zmp_filtered", zmp_filtered_).unit("m").depends_on({})
+        .description("the ZMP of the last sample as the controller read it: zmp through zmp_filter");
     t.parameter("Ge", p_.Ge).unit("1/m").description("error gain: e_n = clip(Ge e, -1, 1)");
     t.parameter("Gde", p_.Gde).unit("1/m").description("error-change gain: de_n = clip(Gde de, -1, 1)");
     t.parameter("Gdu", p_.Gdu).unit("rad").description("increment gain: dU = Gdu du (< 0: M > 0 moves the ZMP to -y)");
@@ -80,6 +82,7 @@ class FuzzyModel : public Model {
       M_ = p_.M0;
       e_ = zmp_ref_ - zmp_;
       de_ = dU_ = 0;
+      zmp_filtered_ = zmp_;
     }
   }
 
@@ -108,10 +111,11 @@ class FuzzyModel : public Model {
     e_ = s.e;
     de_ = s.de;
     dU_ = s.dU;
+    zmp_filtered_ = measured_.value();
   }
 
   double zmp_ref_ = 0, zmp_ = 0;
-  double M_ = 0, e_ = 0, de_ = 0, dU_ = 0;
+  double M_ = 0, e_ = 0, de_ = 0, dU_ = 0, zmp_filtered_ = 0;
   f::PdParameters p_;
   std::string fcl_file_ = kDefaultFcl;
   std::optional<f::IncrementalFuzzyPd> pd_;

@@ -73,6 +73,7 @@ dany::balance_command_t make_balance_command_t()
     m.e = 0.0125;
     m.de = -0.0015625;
     m.dU = -0.00390625;
+    m.zmp_filtered = -0.0234375;
     return m;
 }
 
