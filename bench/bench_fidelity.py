@@ -33,6 +33,18 @@ def summary(scenario: str, extra: list[str], out: Path) -> dict[str, float]:
     return figures
 
 
+def tipping_by_phase(csv: Path) -> tuple[float, float]:
+    """From walk_balance's rows: the share of single-support time (gait.phase 1 or 2) with the
+    required ankle torque outside its limits, and the share of all such time in double support
+    (phase 0), where the pendulum judges the last-landed sole alone (docs/pendulum.md)."""
+    from orchestrator.result_table import ResultTable
+
+    table = ResultTable(csv)
+    tipping, phase = table.columns["pendulum.tipping"] != 0, table.columns["gait.phase"]
+    single = phase != 0
+    return float(tipping[single].mean()), float((tipping & ~single).sum() / max(1, tipping.sum()))
+
+
 def main() -> int:
     with tempfile.TemporaryDirectory() as tmp:
         conditions = (("as shipped, acceleration filters off", []), ("with 0.2 s acceleration filters", FILTERED))
@@ -47,6 +59,10 @@ def main() -> int:
                 tag = "shipped" if not extra else "filtered"
                 print(f"BENCH name=fidelity_{scenario}_{name}_{tag} value={value:.6g} target={target:g} "
                       f"met={int(met)}")
+            single, in_double = tipping_by_phase(Path(tmp) / "walk_balance.csv")
+            print(f"  walk_balance ankle torque outside in single support: {single:.4g}; "
+                  f"share of the time outside that is double support: {in_double:.4g}")
+            print(f"BENCH name=fidelity_walk_balance_ankle_torque_outside_single_support_{tag} value={single:.6g}")
     return 0
 
 
