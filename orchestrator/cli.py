@@ -526,11 +526,10 @@ def _run_scenario(args: argparse.Namespace) -> int:
     publisher = None
     try:
         if args.lcm is not None:
-            from orchestrator.lcm.launch_file import DEFAULT_URL
             from orchestrator.lcm.sim_publisher import SimPublisher
+            from orchestrator.lcm.url import resolve_url
 
-            publisher = SimPublisher(system, args.lcm or os.environ.get("LCM_DEFAULT_URL") or DEFAULT_URL,
-                                     args.realtime)
+            publisher = SimPublisher(system, resolve_url(args.lcm), args.realtime)
             publisher.attach(master)
         result = master.run()
     except (DanyError, KeyboardInterrupt):

@@ -215,8 +215,7 @@ def _robust_limits(frame: np.ndarray, signal: np.ndarray, margin: float = 0.02) 
 def plot_zmp(table: ResultTable, out: Path) -> bool:
     """The ZMP inside the support polygon: lateral (y) over time with the polygon's bounds, the
     controller's view (reference, ZMP in the gait's frame, the ZMP as the controller read it, the
-    balance command M), and the top
-    view (x-y) of the ZMP path over the soles that supported it."""
+    balance command M), and the top view (x-y) of the ZMP path over the soles that supported it."""
     robot = table.find_prefix("zmp_inside")
     bounds = [f"{robot}support.{b}" for b in ("x_min", "x_max", "y_min", "y_max")] if robot is not None else []
     if robot is None or not table.has(f"{robot}zmp.x", f"{robot}zmp.y", *bounds):

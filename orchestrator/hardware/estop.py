@@ -4,11 +4,10 @@ itself when a node dies."""
 
 from __future__ import annotations
 
-import os
 import time
 
 from orchestrator.hardware.process import utime_now
-from orchestrator.lcm.launch_file import DEFAULT_URL
+from orchestrator.lcm.url import resolve_url
 
 REPEATS = 3  # the message is sent three times, 10 ms apart: one lost UDP datagram does not lose it
 
@@ -27,7 +26,7 @@ def send_estop(url: str | None, channel: str, engaged: bool, reason: str) -> int
 
     from orchestrator.lcm.launch import open_lcm
 
-    lc = open_lcm(lcm, url or os.environ.get("LCM_DEFAULT_URL") or DEFAULT_URL)
+    lc = open_lcm(lcm, resolve_url(url))
     for i in range(REPEATS):
         lc.publish(channel, estop_message(engaged, reason, i))
         time.sleep(0.01)

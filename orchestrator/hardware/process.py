@@ -48,9 +48,9 @@ class Process:
         from orchestrator.lcm.types import package
 
         self.name = name
-        from orchestrator.lcm.launch_file import DEFAULT_URL
+        from orchestrator.lcm.url import resolve_url
 
-        self.lc = open_lcm(lcm, url or os.environ.get("LCM_DEFAULT_URL") or DEFAULT_URL)
+        self.lc = open_lcm(lcm, resolve_url(url))
         self.types = package()
         self.heartbeat_channel = f"HEARTBEAT_{name}"
         self.state = STARTING

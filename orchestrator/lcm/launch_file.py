@@ -10,6 +10,7 @@ from pathlib import Path
 from typing import Any
 
 from orchestrator.errors import DanyError
+from orchestrator.lcm.url import DEFAULT_URL
 from orchestrator.scenario import (
     FMU_NAME,
     _describe,
@@ -26,7 +27,6 @@ POLICIES = ("restart", "stop")
 # What a node runs: an FMU through its map file (`dany node`), or a hardware process through its
 # configuration file (`dany servo-io`, `dany zmp-sensor`; docs/hardware.md).
 KINDS = ("fmu", "servo-io", "zmp-sensor")
-DEFAULT_URL = "udpm://239.255.76.67:7667?ttl=0"  # LCM's own default, loopback only
 CHANNEL = re.compile(r"[A-Za-z0-9_.\-/]+")  # an LCM channel name (map files, hardware files)
 
 

@@ -26,11 +26,11 @@ import numpy as np
 from orchestrator.errors import DanyError, SimulationError
 from orchestrator.fmu import KINDS, STATUS_NAMES, Slave, kind_of, start_number
 from orchestrator.lcm.launch import drain_lcm, open_lcm
-from orchestrator.lcm.launch_file import DEFAULT_URL
 from orchestrator.lcm.map_file import SELF, Binding, NodeMap, Publication, Subscription
 from orchestrator.lcm.message_filler import MessageFiller
 from orchestrator.lcm.realtime import PERIODIC_PRIORITY, TRIGGERED_PRIORITY, Realtime, enter_realtime, precise_timers
 from orchestrator.lcm.types import package
+from orchestrator.lcm.url import resolve_url
 
 HEARTBEAT_PERIOD = 0.1  # s
 QUEUE_CAPACITY = 1000  # messages per subscription
@@ -107,7 +107,7 @@ class _Output(MessageFiller):
 
 
 class Node:
-    def __init__(self, node_map: NodeMap, url: str | None, stats: Path | None = None, realtime: bool = False) -> None:
+    def __init__(self, node_map: NodeMap, url: str, stats: Path | None = None, realtime: bool = False) -> None:
         self.map, self.name, self.stats_path = node_map, node_map.name, stats
         self.realtime: Realtime | None = None
         if realtime:  # before LCM starts its receive thread, which inherits the policy
@@ -115,7 +115,7 @@ class Node:
                                            f"node {self.name}: ")
         import lcm
 
-        self.lc = open_lcm(lcm, url or DEFAULT_URL)
+        self.lc = open_lcm(lcm, url)
         self.fd = self.lc.fileno()
         self.wakeup, self.wakeup_write = os.pipe()
         os.set_blocking(self.wakeup, False)
@@ -483,6 +483,5 @@ def run_node(map_path: Path, url: str | None, overrides: list[str], name: str | 
     from orchestrator.lcm.map_file import load_map
 
     node_map = load_map(map_path, overrides, name)
-    url = url or os.environ.get("LCM_DEFAULT_URL") or None
-    return Node(node_map, url, stats, realtime).run()
+    return Node(node_map, resolve_url(url), stats, realtime).run()
 

@@ -36,14 +36,15 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from orchestrator.errors import DanyError
-    from orchestrator.monitor.logger import LogFiles, Logger, check_options, default_url, describe, record
+    from orchestrator.lcm.url import resolve_url
+    from orchestrator.monitor.logger import LogFiles, Logger, check_options, describe, record
 
     if args.split_mb is not None and not args.split_mb > 0:
         raise DanyError(f"--split-mb: must be > 0 MiB, got {args.split_mb}")
     check_options(args.channel, args.duration)  # before a file is created
     if args.queue < 1:
         raise DanyError(f"--queue: must be at least 1, got {args.queue}")
-    url = args.url or default_url()
+    url = resolve_url(args.url)
     files = LogFiles(args.output, args.increment, args.rotate, args.force)
     split = round(args.split_mb * (1 << 20)) if args.split_mb is not None else None
     logger = Logger(files, split)

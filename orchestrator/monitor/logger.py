@@ -10,7 +10,6 @@ of an earlier recording out of the way when it starts (lcm-logger appends to FIL
 from __future__ import annotations
 
 import math
-import os
 import re
 import select
 import signal
@@ -292,7 +291,3 @@ def describe(recording: Recording) -> list[str]:
     return lines
 
 
-def default_url() -> str:
-    from orchestrator.lcm.launch_file import DEFAULT_URL
-
-    return os.environ.get("LCM_DEFAULT_URL") or DEFAULT_URL

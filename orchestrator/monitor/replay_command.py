@@ -35,14 +35,14 @@ def run(args: argparse.Namespace) -> int:
     from orchestrator.errors import DanyError
     from orchestrator.lcm.launch import open_lcm
     from orchestrator.lcm.realtime import precise_timers
-    from orchestrator.monitor.logger import default_url
+    from orchestrator.lcm.url import resolve_url
     from orchestrator.monitor.replay import check_speed, replay, selection
 
     select = selection(args.channel, args.suppress, args.remap, args.start, args.stop)
     check_speed(args.speed)
     if not args.log.is_file():
         raise DanyError(f"{args.log}: no such log file")
-    url = args.url or default_url()
+    url = resolve_url(args.url)
     lc = open_lcm(lcm, url)
     precise_timers()
     if not args.quiet:

@@ -36,9 +36,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from orchestrator.monitor.traffic import default_url
+    from orchestrator.lcm.url import resolve_url
 
-    url = default_url(args.url)
+    url = resolve_url(args.url)
     _check_regex(args.channel)
     if args.java:
         if args.once or args.json:

@@ -19,7 +19,6 @@ Definitions, over the window (the last `window` seconds, or everything since the
 from __future__ import annotations
 
 import contextlib
-import os
 import threading
 import time
 from collections import deque
@@ -31,14 +30,8 @@ from typing import Any
 from orchestrator.errors import DanyError
 from orchestrator.lcm.receive_buffer import with_receive_buffer
 
-DEFAULT_URL = "udpm://239.255.76.67:7667?ttl=0"
 QUEUE_CAPACITY = 1_000_000  # messages LCM may hold for us before it drops (its default is 30)
 HISTORY = 500_000  # messages kept per channel at most (the window's; a guard against a runaway channel)
-
-
-def default_url(url: str | None = None) -> str:
-    """--url, else $LCM_DEFAULT_URL, else the loopback group."""
-    return url or os.environ.get("LCM_DEFAULT_URL") or DEFAULT_URL
 
 
 class _Channel:
