@@ -36,7 +36,7 @@ def summary(scenario: str, extra: list[str], out: Path) -> dict[str, float]:
 def tipping_by_phase(csv: Path) -> tuple[float, float]:
     """From walk_balance's rows: the share of single-support time (gait.phase 1 or 2) with the
     required ankle torque outside its limits, and the share of all such time in double support
-    (phase 0), where the pendulum judges the last-landed sole alone (docs/pendulum.md)."""
+    (phase 0), where the pendulum's limits span both soles (docs/pendulum.md)."""
     from orchestrator.result_table import ResultTable
 
     table = ResultTable(csv)

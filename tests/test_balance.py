@@ -49,6 +49,39 @@ def test_the_fuzzy_controller_keeps_the_zmp_inside(tmp_path: Path, monkeypatch: 
     np.testing.assert_array_equal(lines["ZMP as the controller read it"].get_ydata(), zf)
 
 
+def test_the_ankle_torque_stays_within_the_soles_limits(tmp_path: Path, robot_params: dict[str, float]) -> None:
+    """Issue 12: the required ankle torque within its toe/heel limits at least as often as before
+    (8.05 % of walk_balance outside with the first-order servo and the 0.2 s filters). The limits are
+    recomputed here from the recorded pendulum state with eq. 3.23, on the pivot's sole in single
+    support and on the extent of both soles in double support, the ankles taken from the
+    kinematics FMU's forward kinematics."""
+    _, table, stdout = run(tmp_path, "walk_balance")
+    c = table.columns
+    m = sum(v for k, v in robot_params.items() if k.endswith(".mass"))
+    x_toe, x_heel = robot_params["robot.foot.toe"], robot_params["robot.foot.heel"]
+    left = c["gait.support_leg"] == 1
+    other = np.where(left, c["kinematics.right.ankle.x"] - c["kinematics.left.ankle.x"],
+                     c["kinematics.left.ankle.x"] - c["kinematics.right.ankle.x"])
+    double = c["gait.phase"] == 0
+    front = np.where(double, np.maximum(x_toe, other + x_toe), x_toe)
+    rear = np.where(double, np.maximum(x_heel, x_heel - other), x_heel)
+    th, length, v = c["pendulum.theta"], c["pendulum.L"], c["pendulum.v"]
+
+    def limit(x: np.ndarray) -> np.ndarray:  # eq. 3.23 solved for tau
+        return m * x * np.cos(th) * (9.81 * length * np.cos(th) - v**2) / (length - x * np.sin(th))
+
+    tau = c["pendulum.tau_required"]
+    outside = (tau > limit(front)) | (tau < limit(-rear)) | (c["pendulum.lift_off"] != 0)
+    np.testing.assert_array_equal(c["pendulum.tipping"] != 0, outside)
+    assert double.any() and (rear[double] > x_heel + 0.03).any(), "double support widens the rear edge"
+    match = re.search(r"leaves its toe/heel limits: ([0-9.]+)%", stdout)
+    assert match and float(match.group(1)) / 100 == pytest.approx(outside.mean(), abs=1e-4)
+    assert outside.mean() <= 0.0805
+    # Judged on the last-landed sole alone, the double support would be outside far more often.
+    single_sole = (tau > limit(np.full_like(tau, x_toe))) | (tau < limit(np.full_like(tau, -x_heel)))
+    assert single_sole[double].mean() > 0.1
+
+
 @pytest.mark.parametrize("scenario", ["walk_balance", "walk_open_loop"])
 def test_the_balance_walks_run_on_the_raw_zmp(scenario: str) -> None:
     """Issue 12: no acceleration low-pass in the virtual robot or the pendulum (the parameter

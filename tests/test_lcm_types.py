@@ -35,6 +35,7 @@ VALUES: dict[str, dict[str, object]] = {
     "ankle_torque_t": {
         "utime": 1767225600000001, "seq": 17, "source_utime": 1767225599998001,
         "theta": 0.0875, "L": 0.2125, "theta_dot": -0.34375, "theta_ddot": 2.5, "L_dot": -0.0078125, "v": -0.073046875,
+        "edge_front": 0.05, "edge_rear": 0.0703125,
         "tau_toe_max": 1.625, "tau_heel_min": -0.8125, "tau_toe_max_approx": 1.59375,
         "tau_heel_min_approx": -0.796875, "tau_required": 0.4375, "margin": 0.375,
         "tipping": False, "lift_off": True, "singular": False,
@@ -79,6 +80,7 @@ VALUES: dict[str, dict[str, object]] = {
         "utime": 1767225600008009, "seq": 8009, "source_utime": 1767225600007009,
         "left_foot": [0.012, 0.0505, -0.2], "right_foot": [-0.011, -0.0495, -0.1985],
         "com": [0.0035, -0.0042, 0.081], "support_leg": 2, "ankle_to_hip_x": -0.0125, "ankle_to_hip_z": 0.1985,
+        "ankle_to_other_ankle_x": -0.0405,
     },
     "servo_pulse_t": {
         "utime": 1767225600009010, "seq": 9010, "source_utime": 1767225600008010,

@@ -26,7 +26,8 @@ from tests.test_fmi_adapter import Messages, make_callbacks, status_of
 PENDULUM = FMU_DIR / "pendulum.fmu"
 KINEMATICS = FMU_DIR / "kinematics.fmu"
 G = 9.81
-REAL_OUTPUTS = ("theta", "L", "theta_dot", "theta_ddot", "L_dot", "v", "tau_toe_max", "tau_heel_min",
+REAL_OUTPUTS = ("theta", "L", "theta_dot", "theta_ddot", "L_dot", "v", "edge_front", "edge_rear",
+                "tau_toe_max", "tau_heel_min",
                 "tau_toe_max_approx", "tau_heel_min_approx", "tau_required", "margin")
 BOOL_OUTPUTS = ("tipping", "lift_off", "singular")
 
@@ -333,6 +334,71 @@ def test_static_tipping_is_the_hip_beyond_the_sole(new_slave: Callable[..., Slav
     assert s.get("margin") == pytest.approx(0.0, abs=1e-12)
 
 
+# --- double support ------------------------------------------------------------------------------
+
+@pytest.mark.parametrize("other", [-0.04, 0.04, 0.01, 0.0])
+def test_double_support_limits_span_both_soles(new_slave: Callable[..., Slave], robot_params: dict[str, float],
+                                               other: float) -> None:
+    """In double support (phase 0) the centre of pressure may lie under either sole: from the
+    pivot ankle, the support reaches from the rear-most heel to the front-most toe of two soles
+    whose ankles are `other` apart (each sole x_toe ahead of and x_heel behind its ankle). Standing
+    still the foot tips exactly when the hip is beyond that extent; in single support the same
+    pose is judged on the pivot's sole alone."""
+    x_toe, x_heel = robot_params["robot.foot.toe"], robot_params["robot.foot.heel"]
+    front = max(x_toe, other + x_toe)  # by hand: the leading sole's toe
+    rear = max(x_heel, x_heel - other)  # the trailing sole's heel
+    length = 0.28
+    for hip_x in (front - 1e-4, front + 1e-4, -rear + 1e-4, -rear - 1e-4, x_toe + 1e-4, -x_heel - 1e-4):
+        for phase in (0, 1, 2):
+            s = new_slave()
+            s.start(phase=phase, ankle_to_other_ankle__x=other, ankle_to_hip__x=hip_x,
+                    ankle_to_hip__z=math.sqrt(length**2 - hip_x**2))
+            out = s.outputs()
+            edges = (front, rear) if phase == 0 else (x_toe, x_heel)
+            assert (out["edge_front"], out["edge_rear"]) == pytest.approx(edges, abs=1e-15)
+            assert out["tipping"] == float(not -edges[1] <= hip_x <= edges[0]), (hip_x, phase)
+
+
+def test_double_support_torques_are_eq_3_23_at_the_edges_of_both_soles(new_slave: Callable[..., Slave],
+                                                                       robot_params: dict[str, float]) -> None:
+    """A sway in double support with the other ankle moving from 5 cm behind to 5 cm ahead: the limits
+    are the thesis's eq. 3.23 (implicit form) and eq. 3.24 at the edges of the two soles, sample by sample."""
+    m, x_toe, x_heel = total_mass(robot_params), robot_params["robot.foot.toe"], robot_params["robot.foot.heel"]
+    s = new_slave()
+    times = np.linspace(0.0, 1.0, 101)
+    other = lambda t: -0.05 + 0.1 * t  # noqa: E731
+    theta = lambda t: 0.15 * math.sin(2 * math.pi * t)  # noqa: E731
+    s.start(phase=0, ankle_to_other_ankle__x=other(0.0), **leg_vector(theta(0.0), 0.28))
+    widened = 0
+    for t0, t1 in zip(times[:-1], times[1:], strict=True):
+        s.step(t1 - t0, ankle_to_other_ankle__x=other(t1), **leg_vector(theta(t1), 0.28))
+        out = s.outputs()
+        front, rear = max(x_toe, other(t1) + x_toe), max(x_heel, x_heel - other(t1))
+        th, length, v = out["theta"], out["L"], out["v"]
+        assert out["tau_toe_max"] == pytest.approx(eq_3_23(m, G, length, th, v, front), rel=1e-12)
+        assert out["tau_heel_min"] == pytest.approx(eq_3_23(m, G, length, th, v, -rear), rel=1e-12)
+        assert out["tau_toe_max_approx"] == pytest.approx(eq_3_24(m, G, length, th, front), rel=1e-12)
+        assert out["tau_heel_min_approx"] == pytest.approx(eq_3_24(m, G, length, th, -rear), rel=1e-12)
+        widened += (front > x_toe) + (rear > x_heel)
+    assert widened == 99, "every sample widens one edge but t = 0.5 s, with the ankles side by side"
+
+
+@pytest.mark.parametrize("bad", [3, -1])
+def test_bad_phase_is_an_error(new_slave: Callable[..., Slave], bad: int) -> None:
+    text = f"phase = {bad} is invalid: it must be 0 (double support), 1 (left) or 2 (right support)"
+    s = new_slave()
+    s.start()
+    s.set(phase=bad)
+    assert status_of(s.fmu.doStep, 0.0, 0.01) == fmi2Error
+    assert text in s.messages.errors()
+    s = new_slave()
+    s.fmu.setupExperiment(startTime=0.0)
+    s.fmu.enterInitializationMode()
+    s.set(phase=bad)
+    assert status_of(s.fmu.exitInitializationMode) == fmi2Error
+    assert text in s.messages.errors()
+
+
 # --- singular cases --------------------------------------------------------------------------------
 
 def all_finite(out: dict[str, float]) -> bool:
@@ -403,6 +469,7 @@ def test_parameter_defaults_come_from_the_default_robot(tmp_path: Path, robot_pa
     reach = sum(robot_params[f"robot.left.dh[{i}].a"] for i in (1, 2, 3))
     assert start["ankle_to_hip.x"] == 0 and start["ankle_to_hip.z"] == pytest.approx(reach, rel=1e-15)
     assert start["support_leg"] == 1
+    assert start["phase"] == 1 and start["ankle_to_other_ankle.x"] == 0, "single support unless connected"
     assert {u.variable.name for u in md.outputs} == set(REAL_OUTPUTS + BOOL_OUTPUTS)
     assert all(u.dependencies == [] for u in md.outputs), "no direct feedthrough"
 
@@ -452,12 +519,15 @@ def test_support_outputs_match_the_numpy_chain(new_slave: Callable[..., Slave], 
         ankle = dh_numpy.leg_frames(robot_params, leg, q[leg])[3][:3, 3]  # DH frame 3 origin
         assert s.get("support.ankle_to_hip.x") == pytest.approx(-ankle[0], abs=1e-12)
         assert s.get("support.ankle_to_hip.z") == pytest.approx(-ankle[2], abs=1e-12)
+        other = dh_numpy.leg_frames(robot_params, "right" if leg == "left" else "left",
+                                    q["right" if leg == "left" else "left"])[3][:3, 3]
+        assert s.get("support.ankle_to_other_ankle.x") == pytest.approx(other[0] - ankle[0], abs=1e-12)
     assert s.get("support.ankle_to_hip.z") > 0, "the hip is above the ankle"
 
 
 def test_support_outputs_depend_on_the_support_leg_and_three_joints_per_leg() -> None:
     md = read_model_description(str(KINEMATICS))
-    for name in ("support.ankle_to_hip.x", "support.ankle_to_hip.z"):
+    for name in ("support.ankle_to_hip.x", "support.ankle_to_hip.z", "support.ankle_to_other_ankle.x"):
         output = next(u for u in md.outputs if u.variable.name == name)
         assert output.variable.unit == "m"
         assert sorted(d.name for d in output.dependencies) == sorted(

@@ -1,6 +1,7 @@
 // The kinematics FMU: forward kinematics of both legs and the whole-robot centre of mass, as a
 // pure feedthrough (no state): joint angles in, foot poses, joint points and the CoM out, plus the
-// sagittal vector from the support leg's ankle to the hip centre (for the pendulum FMU). The
+// sagittal vector from the support leg's ankle to the hip centre and the other ankle's offset
+// from it (for the pendulum FMU). The
 // parameters are the robot description (robot_params.hpp), their start values the default robot.
 #include "dany/default_robot.hpp"
 #include "dany/fmu/model.hpp"
@@ -72,6 +73,8 @@ class KinematicsModel : public Model {
         .description("from the support leg's ankle-pitch axis to the hip centre (waist origin), x in the waist frame");
     t.output("support.ankle_to_hip.z", ankle_to_hip_z_).unit("m").depends_on(support_inputs)
         .description("from the support leg's ankle-pitch axis to the hip centre (waist origin), z in the waist frame");
+    t.output("support.ankle_to_other_ankle.x", ankle_to_other_x_).unit("m").depends_on(support_inputs)
+        .description("from the support leg's ankle-pitch axis to the other leg's, x in the waist frame");
     declare_robot_parameters(t, robot_);
     t.default_experiment({0, 1, 0.01, 0});
   }
@@ -104,6 +107,7 @@ class KinematicsModel : public Model {
     const k::Vec3& ankle = out_[support_leg_ - 1].ankle;
     ankle_to_hip_x_ = -ankle.x();
     ankle_to_hip_z_ = -ankle.z();
+    ankle_to_other_x_ = out_[2 - support_leg_].ankle.x() - ankle.x();
   }
 
  private:
@@ -123,7 +127,7 @@ class KinematicsModel : public Model {
   LegOutputs out_[2];
   k::Vec3 com_ = k::Vec3::Zero();
   int support_leg_ = 1;
-  double ankle_to_hip_x_ = 0, ankle_to_hip_z_ = 0;
+  double ankle_to_hip_x_ = 0, ankle_to_hip_z_ = 0, ankle_to_other_x_ = 0;
 };
 
 }  // namespace

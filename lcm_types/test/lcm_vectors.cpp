@@ -51,6 +51,8 @@ dany::ankle_torque_t make_ankle_torque_t()
     m.theta_ddot = 2.5;
     m.L_dot = -0.0078125;
     m.v = -0.073046875;
+    m.edge_front = 0.05;
+    m.edge_rear = 0.0703125;
     m.tau_toe_max = 1.625;
     m.tau_heel_min = -0.8125;
     m.tau_toe_max_approx = 1.59375;
@@ -174,6 +176,7 @@ dany::leg_kinematics_t make_leg_kinematics_t()
     m.support_leg = 2;
     m.ankle_to_hip_x = -0.0125;
     m.ankle_to_hip_z = 0.1985;
+    m.ankle_to_other_ankle_x = -0.0405;
     return m;
 }
 

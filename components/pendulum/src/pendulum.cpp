@@ -57,18 +57,26 @@ EdgeTorque edge_torque_static(const Parameters& p, double theta, double L, doubl
   return static_edge(p, std::sin(theta), std::cos(theta), L, x);
 }
 
-Outputs evaluate(const Parameters& p, const Motion& motion) {
+Edges support_edges(const Parameters& p, const Support& s) {
+  if (!s.double_support) return {p.x_toe, p.x_heel};
+  return {std::max(p.x_toe, s.other_ankle_x + p.x_toe), std::max(p.x_heel, p.x_heel - s.other_ankle_x)};
+}
+
+Outputs evaluate(const Parameters& p, const Motion& motion, const Support& support) {
   const double theta_dot = motion.theta_dot, L = motion.L;
   const double s = std::sin(motion.theta), c = std::cos(motion.theta);
   Outputs o;
   o.motion = motion;
   o.v = L * theta_dot;
-  const EdgeTorque toe = exact_edge(p, s, c, L, o.v, p.x_toe);
-  const EdgeTorque heel = exact_edge(p, s, c, L, o.v, -p.x_heel);
+  // Eq. 3.23 holds for a centre of pressure anywhere on the ground line: the ground's force on a
+  // point mass on a massless leg points at the mass, whichever sole carries it.
+  o.edges = support_edges(p, support);
+  const EdgeTorque toe = exact_edge(p, s, c, L, o.v, o.edges.front);
+  const EdgeTorque heel = exact_edge(p, s, c, L, o.v, -o.edges.rear);
   o.tau_toe_max = toe.tau;
   o.tau_heel_min = heel.tau;
-  o.tau_toe_max_approx = static_edge(p, s, c, L, p.x_toe).tau;
-  o.tau_heel_min_approx = static_edge(p, s, c, L, -p.x_heel).tau;
+  o.tau_toe_max_approx = static_edge(p, s, c, L, o.edges.front).tau;
+  o.tau_heel_min_approx = static_edge(p, s, c, L, -o.edges.rear).tau;
   // The angular momentum m L^2 theta_dot about the ankle changes by the moments of gravity and of
   // the ankle torque; the 2 m L L_dot theta_dot term is zero for a leg of constant length.
   o.tau_required = p.m * (p.g * L * s - L * L * motion.theta_ddot - 2 * L * motion.L_dot * theta_dot);
@@ -81,15 +89,15 @@ Outputs evaluate(const Parameters& p, const Motion& motion) {
   return o;
 }
 
-void SagittalPendulum::reset(double x, double z) {
+void SagittalPendulum::reset(double x, double z, const Support& support) {
   theta_ = theta_unwrapped_ = std::atan2(x, z);
   length_ = std::hypot(x, z);  // no overflow of x², z² for large inputs
   history_.reset({theta_unwrapped_, length_});
   theta_ddot_ = {0.0};  // at rest
-  update();
+  update(support);
 }
 
-void SagittalPendulum::step(double x, double z, double h) {
+void SagittalPendulum::step(double x, double z, double h, const Support& support) {
   theta_ = std::atan2(x, z);
   length_ = std::hypot(x, z);  // no overflow of x², z² for large inputs
   // Differentiate a continuous angle: a crossing of theta = +-pi (hip straight below the ankle)
@@ -97,10 +105,10 @@ void SagittalPendulum::step(double x, double z, double h) {
   theta_unwrapped_ += std::remainder(theta_ - theta_unwrapped_, kTwoPi);
   history_.push({theta_unwrapped_, length_}, h);
   low_pass(theta_ddot_, {history_.second()[0]}, h, p_.acceleration_filter);
-  update();
+  update(support);
 }
 
-void SagittalPendulum::update() {
+void SagittalPendulum::update(const Support& support) {
   const auto first = history_.first();
   Motion s;
   s.theta = theta_;
@@ -108,7 +116,7 @@ void SagittalPendulum::update() {
   s.theta_dot = first[0];
   s.L_dot = first[1];
   s.theta_ddot = theta_ddot_[0];
-  out_ = evaluate(p_, s);
+  out_ = evaluate(p_, s, support);
 }
 
 }  // namespace dany::pendulum

@@ -1,5 +1,6 @@
 """Conformance reference of the kinematics FMU: the independent numpy DH chain. The support outputs
-are the sagittal vector from the support leg's ankle (DH frame 3 origin) to the waist origin."""
+are the sagittal vector from the support leg's ankle (DH frame 3 origin) to the waist origin, and
+the other leg's ankle ahead of the support leg's."""
 
 from __future__ import annotations
 
@@ -40,5 +41,7 @@ def reference(params: dict[str, float], inputs: Table, times: NDArray[np.float64
         ankle = dh_numpy.leg_frames(params, support, q[support])[3][:3, 3]
         put("support.ankle_to_hip.x", 0.0 - ankle[0])
         put("support.ankle_to_hip.z", 0.0 - ankle[2])
+        other = "right" if support == "left" else "left"
+        put("support.ankle_to_other_ankle.x", dh_numpy.leg_frames(params, other, q[other])[3][0, 3] - ankle[0])
     out.update({name: snap_noise(np.array(values)) for name, values in columns.items()})
     return out

@@ -65,8 +65,11 @@ def reference(params: dict[str, float], inputs: Table, times: NDArray[np.float64
     length = np.hypot(x, z)
     continuous = np.unwrap(theta)
     support = held["support_leg"]
+    double = held["phase"] == 0
+    other_ankle = held["ankle_to_other_ankle.x"]
 
-    names = ["theta", "L", "theta_dot", "theta_ddot", "L_dot", "v", "tau_toe_max", "tau_heel_min",
+    names = ["theta", "L", "theta_dot", "theta_ddot", "L_dot", "v", "edge_front", "edge_rear", "tau_toe_max",
+             "tau_heel_min",
              "tau_toe_max_approx", "tau_heel_min_approx", "tau_required", "margin", "tipping", "lift_off", "singular"]
     columns: dict[str, list[float]] = {name: [] for name in names}
     start = 0
@@ -78,18 +81,25 @@ def reference(params: dict[str, float], inputs: Table, times: NDArray[np.float64
         th_ddot = backward_derivative(continuous, times, start, k, 2)
         ln_dot = backward_derivative(length, times, start, k, 1)
         v = ln * th_dot
-        toe = edge_torque(m, g, th, ln, v, x_toe, True)
-        heel = edge_torque(m, g, th, ln, v, -x_heel, True)
-        singular = not (ln - x_toe * np.sin(th) >= MIN_DENOMINATOR and ln + x_heel * np.sin(th) >= MIN_DENOMINATOR)
+        # In double support the centre of pressure may lie under either sole: the support's extent
+        # is the union of [ankle - x_heel, ankle + x_toe] for the two ankles, from the pivot.
+        if double[k]:
+            soles = np.array([[-x_heel, x_toe], [other_ankle[k] - x_heel, other_ankle[k] + x_toe]])
+            front, rear = float(soles[:, 1].max()), float(-soles[:, 0].min())
+        else:
+            front, rear = x_toe, x_heel
+        toe = edge_torque(m, g, th, ln, v, front, True)
+        heel = edge_torque(m, g, th, ln, v, -rear, True)
+        singular = not (ln - front * np.sin(th) >= MIN_DENOMINATOR and ln + rear * np.sin(th) >= MIN_DENOMINATOR)
         # d/dt (m L^2 theta_dot) = m g L sin(theta) - tau
         tau = m * g * ln * np.sin(th) - m * (ln**2 * th_ddot + 2 * ln * ln_dot * th_dot)
         margin = min(toe - tau, tau - heel)
         lift_off = v * v >= g * ln * np.cos(th)
         row = {
             "theta": th, "L": ln, "theta_dot": th_dot, "theta_ddot": th_ddot, "L_dot": ln_dot, "v": v,
-            "tau_toe_max": toe, "tau_heel_min": heel,
-            "tau_toe_max_approx": edge_torque(m, g, th, ln, v, x_toe, False),
-            "tau_heel_min_approx": edge_torque(m, g, th, ln, v, -x_heel, False),
+            "edge_front": front, "edge_rear": rear, "tau_toe_max": toe, "tau_heel_min": heel,
+            "tau_toe_max_approx": edge_torque(m, g, th, ln, v, front, False),
+            "tau_heel_min_approx": edge_torque(m, g, th, ln, v, -rear, False),
             "tau_required": tau, "margin": margin,
             "tipping": float(margin < 0 or lift_off or singular),
             "lift_off": float(lift_off), "singular": float(singular),

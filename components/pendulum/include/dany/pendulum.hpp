@@ -8,7 +8,9 @@
 //          of the ankle; L = |(x, z)|; v = L * theta_dot, the hip's speed across the leg;
 //   tau:   the ankle torque on the leg, > 0 when it pushes the hip backward (against theta > 0),
 //          which moves the centre of pressure forward: tau = x_cop * F_z;
-//   edges: the sole reaches x_toe ahead of and x_heel behind the ankle (both >= 0).
+//   edges: the sole reaches x_toe ahead of and x_heel behind the ankle (both >= 0); in double
+//          support the centre of pressure may lie under either sole, so the edges are the front
+//          and rear of both soles together (support_edges).
 #pragma once
 
 #include <array>
@@ -45,6 +47,24 @@ EdgeTorque edge_torque(const Parameters& p, double theta, double L, double v, do
 // Eq. 3.24/3.25: the same without the centripetal term, m g x cos^2(theta) L / (L - x sin(theta)).
 EdgeTorque edge_torque_static(const Parameters& p, double theta, double L, double x);
 
+// Where the centre of pressure may lie, from the pivot ankle: front >= 0 ahead, rear >= 0 behind [m].
+struct Edges {
+  double front = 0, rear = 0;
+};
+
+// The support at one sample: one sole (the pivot's), or both in double support, the other ankle
+// other_ankle_x ahead of the pivot ankle (forward, waist frame; < 0 when it is behind) [m].
+struct Support {
+  bool double_support = false;
+  double other_ankle_x = 0;
+};
+
+// The edges of the support: single support x_toe and x_heel; double support the extent of both
+// soles (each reaching x_toe ahead of and x_heel behind its ankle, the two ankles at the same
+// height, as the model takes the pivot to be on the ground): front = max(x_toe, dx + x_toe), rear =
+// max(x_heel, x_heel - dx).
+Edges support_edges(const Parameters& p, const Support& s);
+
 // The pendulum's kinematic state at one sample.
 struct Motion {
   double theta = 0, L = 0;           // [rad], [m]
@@ -55,7 +75,8 @@ struct Motion {
 struct Outputs {
   Motion motion;
   double v = 0;                                      // L * theta_dot [m/s]
-  double tau_toe_max = 0, tau_heel_min = 0;          // eq. 3.23 [N.m]
+  Edges edges;                                       // where tau_toe_max and tau_heel_min put the CoP [m]
+  double tau_toe_max = 0, tau_heel_min = 0;          // eq. 3.23 at +edges.front and -edges.rear [N.m]
   double tau_toe_max_approx = 0, tau_heel_min_approx = 0;  // eq. 3.24/3.25 [N.m]
   double tau_required = 0;  // m g L sin(theta) - m L^2 theta_ddot - 2 m L L_dot theta_dot [N.m]
   double margin = 0;        // min(tau_toe_max - tau_required, tau_required - tau_heel_min) [N.m]
@@ -65,8 +86,8 @@ struct Outputs {
   bool tipping = false;     // margin < 0, lift_off or singular
 };
 
-// The outputs of one kinematic state.
-Outputs evaluate(const Parameters& p, const Motion& motion);
+// The outputs of one kinematic state on the given support (by default the pivot's sole alone).
+Outputs evaluate(const Parameters& p, const Motion& motion, const Support& support = {});
 
 // The pendulum fed with ankle-to-hip samples; the derivatives come from their backward
 // differences (backward_difference.hpp) on the actual step sizes.
@@ -74,16 +95,16 @@ class SagittalPendulum {
  public:
   explicit SagittalPendulum(const Parameters& p = {}) : p_(p) {}
 
-  // Start (or restart) from one sample, at rest.
-  void reset(double x, double z);
-  // A new sample, h > 0 after the previous one.
-  void step(double x, double z, double h);
+  // Start (or restart) from one sample, at rest, on its support.
+  void reset(double x, double z, const Support& support = {});
+  // A new sample, h > 0 after the previous one, on its support.
+  void step(double x, double z, double h, const Support& support = {});
 
   const Outputs& outputs() const { return out_; }
   const Parameters& parameters() const { return p_; }
 
  private:
-  void update();
+  void update(const Support& support);
 
   Parameters p_;
   BackwardDifferences<2> history_;  // (unwrapped theta, L)
