@@ -173,7 +173,8 @@ def plot_foot_trajectories(table: ResultTable, out: Path) -> bool:
 
 
 def plot_ankle_torque(table: ResultTable, out: Path) -> bool:
-    """The pendulum's required ankle torque against its toe and heel limits (eq. 3.23)."""
+    """The pendulum's required ankle torque against its toe and heel limits (eq. 3.23; in double
+    support the leading toe and the trailing heel of both soles)."""
     pend = table.find_prefix("tau_required")
     if pend is None or not table.has(f"{pend}tau_toe_max", f"{pend}tau_heel_min"):
         return False
