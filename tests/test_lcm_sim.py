@@ -24,6 +24,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from orchestrator.result_table import ResultTable
 from tests.conftest import ROOT
 from tests.cosim_helpers import dany
 from tests.lcm_helpers import HostCpu, Recorder, dany_process, private_url, realtime_checks
@@ -149,6 +150,37 @@ def test_zmp_inside_as_in_lockstep(sim_lcm: SimRun,
     assert len(zmp) >= 50 * 22
     assert inside >= 0.99
     assert abs(inside - lockstep) <= 0.01, f"LCM {inside:.4f}, lockstep {lockstep:.4f}"
+
+
+def test_the_pendulum_node_spans_both_soles_in_double_support(sim_lcm: SimRun, robot_params: dict[str, float],
+                                                             tmp_path: Path) -> None:
+    """The pendulum node takes the phase from GAIT_STATE and the other ankle from LEG_KINEMATICS: in
+    double support (the gait's latest phase before the torque message) its rear edge is the trailing
+    sole's heel, the step length (4 cm) behind the pivot's, as often as in the lockstep walk (not
+    while the feet stand side by side, before the first step and after the last); in single support
+    the pivot's sole alone (docs/pendulum.md). A few messages at the phase changes may pair with the
+    neighbouring phase."""
+    rec, host = sim_lcm.rec, sim_lcm.host
+    x_toe, x_heel = robot_params["robot.foot.toe"], robot_params["robot.foot.heel"]
+    lockstep_fraction("walk_balance.toml", tmp_path)
+    table = ResultTable(tmp_path / "walk_balance.csv")
+    double_rows = table.columns["gait.phase"] == 0
+    expected = float(np.mean(np.abs(table.columns["pendulum.edge_rear"][double_rows] - (x_heel + 0.04)) < 0.005))
+    gait = rec.decoded("GAIT_STATE")
+    gait_times = np.array([g.utime for g in gait])
+    start = gait_times[0]  # the gait starts last: its first message is the walk's t = 0
+    torques = [m for m in rec.decoded("ANKLE_TORQUE") if start <= m.utime <= start + 22e6]  # the scenario's 22 s
+    paired = [(gait[max(0, int(np.searchsorted(gait_times, m.utime, side="right")) - 1)].phase, m) for m in torques]
+    single = [m for phase, m in paired if phase != 0]
+    double = [m for phase, m in paired if phase == 0]
+    assert len(single) > 0.2 * len(paired) and len(double) > 0.2 * len(paired)
+    off = sum((m.edge_front, m.edge_rear) != pytest.approx((x_toe, x_heel), abs=1e-12) for m in single)
+    assert off <= 0.02 * len(single), f"{off} of {len(single)} single-support messages with other edges"
+    trailing = sum(m.edge_rear == pytest.approx(x_heel + 0.04, abs=0.005) for m in double) / len(double)
+    assert trailing == pytest.approx(expected, abs=0.03), f"LCM {trailing:.4f}, lockstep {expected:.4f}"
+    realtime_checks(host, "the ankle torque in real time")
+    tipping = sum(m.tipping for m in torques) / len(torques)
+    assert tipping <= 0.01, f"{tipping:.4f}"  # lockstep: 0.06 %
 
 
 def test_source_utime_follows_the_chain(sim_lcm: SimRun) -> None:
