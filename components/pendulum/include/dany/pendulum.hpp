@@ -61,8 +61,8 @@ struct Support {
 
 // The edges of the support: single support x_toe and x_heel; double support the extent of both
 // soles (each reaching x_toe ahead of and x_heel behind its ankle, the two ankles at the same
-// height, as the model takes the pivot to be on the ground): front = max(x_toe, dx + x_toe), rear =
-// max(x_heel, x_heel - dx).
+// height, as the model takes the pivot to be on the ground): with d = other_ankle_x,
+// front = max(x_toe, d + x_toe), rear = max(x_heel, x_heel - d).
 Edges support_edges(const Parameters& p, const Support& s);
 
 // The pendulum's kinematic state at one sample.
