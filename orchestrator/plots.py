@@ -11,6 +11,7 @@ from typing import Any
 import numpy as np
 
 from orchestrator.errors import DanyError
+from orchestrator.report import CHATTER_WINDOW, centred_mean
 from orchestrator.result_table import ResultTable
 from orchestrator.stick_figure import COLOURS, LEGS, StickData, StickFigure, waist_position
 
@@ -216,7 +217,8 @@ def _robust_limits(frame: np.ndarray, signal: np.ndarray, margin: float = 0.02) 
 def plot_zmp(table: ResultTable, out: Path) -> bool:
     """The ZMP inside the support polygon: lateral (y) over time with the polygon's bounds, the
     controller's view (reference, ZMP in the gait's frame, the ZMP as the controller read it, the
-    balance command M), and the top view (x-y) of the ZMP path over the soles that supported it."""
+    balance command M), and the top view (x-y) of the ZMP path over the soles that supported it
+    (every row drawn light, its centred moving mean of the chatter_rms window over it)."""
     robot = table.find_prefix("zmp_inside")
     bounds = [f"{robot}support.{b}" for b in ("x_min", "x_max", "y_min", "y_max")] if robot is not None else []
     if robot is None or not table.has(f"{robot}zmp.x", f"{robot}zmp.y", *bounds):
@@ -266,7 +268,16 @@ def plot_zmp(table: ResultTable, out: Path) -> bool:
     polygons = np.unique(np.stack([x0, x1, y0, y1], axis=1).round(6), axis=0)
     for a, b, c, d in polygons:
         top.add_patch(plt.Rectangle((a, c), b - a, d - c, fill=False, edgecolor="tab:green", alpha=0.6, lw=0.8))
-    top.plot(x, y, color="k", lw=0.8, label="ZMP")
+    path = np.stack([x, y], axis=1)
+    if len(t) > 1 and np.isfinite(path).all():
+        # The raw path is mostly the servos' pulse quanta (docs/servo.md): drawn light, with the
+        # moving mean the chatter_rms report subtracts drawn over it.
+        top.plot(x, y, color="k", lw=0.4, alpha=0.25, label="ZMP, every row")
+        mean, _ = centred_mean(t, path, CHATTER_WINDOW)
+        top.plot(mean[:, 0], mean[:, 1], color="k", lw=1.2, label=f"ZMP, {CHATTER_WINDOW * 1e3:.0f} ms centred mean")
+        top.legend(loc="upper right", fontsize=7)
+    else:
+        top.plot(x, y, color="k", lw=0.8, label="ZMP")
     top.plot(x[~inside], y[~inside], "r.", ms=1.5)
     top.set_xlim(*_robust_limits(np.concatenate([x0, x1]), x))
     top.set_ylim(*_robust_limits(np.concatenate([y0, y1]), y))

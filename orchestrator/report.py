@@ -176,24 +176,36 @@ class Reports:
         return text
 
 
-def chatter_rms(time: np.ndarray, values: np.ndarray, window: float) -> float:
-    """RMS of each column of `values` minus its centred moving mean, pooled over the columns: the
-    mean at t_i is over the samples with |t_j - t_i| <= window / 2; only the samples whose whole
-    window lies inside [time[0], time[-1]] count (NaN when none does). Time is non-decreasing."""
+def centred_mean(time: np.ndarray, values: np.ndarray, window: float) -> tuple[np.ndarray, np.ndarray]:
+    """The centred moving mean of each column of `values` (rows at `time`, non-decreasing): at t_i
+    the mean of the samples with |t_j - t_i| <= window / 2, and which rows have their whole window
+    inside [time[0], time[-1]] (near the ends the mean is over fewer samples)."""
     if not window > 0:
-        raise ValueError(f"chatter_rms: the window must be > 0 s, got {window:g}")
+        raise ValueError(f"the moving mean's window must be > 0 s, got {window:g}")
     time = np.asarray(time, dtype=float)
+    values = np.asarray(values, dtype=float)
     if not len(time):
-        return float("nan")
-    values = np.asarray(values, dtype=float).reshape(len(time), -1)
+        return values.copy(), np.zeros(0, dtype=bool)
+    values = values.reshape(len(time), -1)
     half = window / 2
     lo = np.searchsorted(time, time - half - TIME_TOLERANCE, side="left")
     hi = np.searchsorted(time, time + half + TIME_TOLERANCE, side="right")
     full = (time - half >= time[0] - TIME_TOLERANCE) & (time + half <= time[-1] + TIME_TOLERANCE)
+    offset = values.mean(axis=0)
+    sums = np.vstack([np.zeros((1, values.shape[1])), np.cumsum(values - offset, axis=0)])  # less rounding
+    return (sums[hi] - sums[lo]) / (hi - lo)[:, None] + offset, full
+
+
+def chatter_rms(time: np.ndarray, values: np.ndarray, window: float) -> float:
+    """RMS of each column of `values` minus its centred moving mean (centred_mean), pooled over the
+    columns; only the samples whose whole window lies inside [time[0], time[-1]] count (NaN when
+    none does). Time is non-decreasing."""
+    if not window > 0:
+        raise ValueError(f"chatter_rms: the window must be > 0 s, got {window:g}")
+    if not len(time):
+        return float("nan")
+    values = np.asarray(values, dtype=float).reshape(len(time), -1)
+    mean, full = centred_mean(time, values, window)
     if not full.any():
         return float("nan")
-    centred = values - values.mean(axis=0)  # smaller cumulative sums: less rounding
-    sums = np.vstack([np.zeros((1, values.shape[1])), np.cumsum(centred, axis=0)])
-    mean = (sums[hi] - sums[lo]) / (hi - lo)[:, None]
-    residual = (centred - mean)[full]
-    return float(np.sqrt(np.mean(residual**2)))
+    return float(np.sqrt(np.mean((values - mean)[full] ** 2)))

@@ -47,6 +47,14 @@ def test_the_fuzzy_controller_keeps_the_zmp_inside(tmp_path: Path, monkeypatch: 
     assert plots.plot_zmp(table, tmp_path / "zmp.png")
     lines = {line.get_label(): line for ax in drawn[0].axes for line in ax.get_lines()}
     np.testing.assert_array_equal(lines["ZMP as the controller read it"].get_ydata(), zf)
+    # The top view draws the raw path light and its 51 ms centred mean over it: on the 1 ms rows the
+    # mean of the 51 samples around each row (away from the ends), here by convolution.
+    kernel = np.ones(51) / 51
+    for axis, values in (("x", lines["ZMP, 51 ms centred mean"].get_xdata()),
+                         ("y", lines["ZMP, 51 ms centred mean"].get_ydata())):
+        expected = np.convolve(table.columns[f"robot.zmp.{axis}"], kernel, mode="valid")
+        np.testing.assert_allclose(np.asarray(values)[25:-25], expected, rtol=0, atol=1e-12)
+    assert lines["ZMP, every row"].get_alpha() < 1
 
 
 def test_the_ankle_torque_stays_within_the_soles_limits(tmp_path: Path, robot_params: dict[str, float]) -> None:

@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from orchestrator.report import CHATTER_WINDOW, Reports, ReportSpec, ResolvedReport, chatter_rms
+from orchestrator.report import CHATTER_WINDOW, Reports, ReportSpec, ResolvedReport, centred_mean, chatter_rms
 from tests.cosim_helpers import run_scenario, write_scenario
 
 PAIR = """
@@ -165,6 +165,21 @@ def test_chatter_rms_on_irregular_times_and_pooled_signals() -> None:
     # the samples count once per signal: pooling two signals is the RMS of both RMS values
     a, b = chatter_rms(t, x[:, 0], window), chatter_rms(t, x[:, 1], window)
     assert chatter_rms(t, x, window) == pytest.approx(np.sqrt((a**2 + b**2) / 2), rel=1e-12)
+
+
+def test_centred_mean_against_a_brute_force_loop() -> None:
+    """Irregular times, two columns: every row's mean over |t_j - t_i| <= window / 2, the ends over
+    the samples there are, and which rows have their whole window."""
+    rng = np.random.default_rng(9)
+    t = np.cumsum(rng.uniform(0.5e-3, 2e-3, 300))
+    x = np.column_stack([np.cos(30 * t), rng.normal(0, 1, len(t))])
+    window = 0.02
+    mean, full = centred_mean(t, x, window)
+    for i, ti in enumerate(t):
+        inside = np.abs(t - ti) <= window / 2
+        np.testing.assert_allclose(mean[i], x[inside].mean(axis=0), rtol=0, atol=1e-12)
+        assert full[i] == (ti - window / 2 >= t[0] and ti + window / 2 <= t[-1])
+    assert centred_mean(np.zeros(0), np.zeros(0), window)[1].size == 0
 
 
 def test_chatter_rms_edge_cases() -> None:
