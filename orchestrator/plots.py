@@ -175,7 +175,7 @@ def plot_foot_trajectories(table: ResultTable, out: Path) -> bool:
 
 def plot_ankle_torque(table: ResultTable, out: Path) -> bool:
     """The pendulum's required ankle torque against its toe and heel limits (eq. 3.23; in double
-    support the leading toe and the trailing heel of both soles)."""
+    support the leading toe and the trailing heel of both soles), every row and its centred mean."""
     pend = table.find_prefix("tau_required")
     if pend is None or not table.has(f"{pend}tau_toe_max", f"{pend}tau_heel_min"):
         return False
@@ -186,7 +186,14 @@ def plot_ankle_torque(table: ResultTable, out: Path) -> bool:
     ax.fill_between(t, heel, toe, color="tab:green", alpha=0.15, label="feasible (heel min .. toe max)")
     ax.plot(t, toe, color="tab:green", lw=1, label="tau_toe_max")
     ax.plot(t, heel, color="tab:olive", lw=1, label="tau_heel_min")
-    ax.plot(t, need, color="k", lw=1.2, label="tau_required")
+    if len(t) > 1 and np.isfinite(need).all():
+        # Raw, tau_required carries the servos' pulse quanta (docs/pendulum.md): every row light,
+        # the moving mean of the chatter_rms window over it; the limits are judged on every row.
+        ax.plot(t, need, color="k", lw=0.5, alpha=0.35, label="tau_required, every row")
+        ax.plot(t, centred_mean(t, need, CHATTER_WINDOW)[0][:, 0], color="k", lw=1.2,
+                label=f"tau_required, {CHATTER_WINDOW * 1e3:.0f} ms centred mean")
+    else:
+        ax.plot(t, need, color="k", lw=1.2, label="tau_required")
     outside = (need > toe) | (need < heel)
     if outside.any():
         ax.plot(t[outside], need[outside], "r.", ms=2, label=f"outside the limits ({outside.mean():.1%} of the time)")

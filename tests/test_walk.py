@@ -92,6 +92,23 @@ def test_plots_and_animation(walk: tuple[Path, str]) -> None:
     assert anim.stdout == f"{gif} (56 frames)\n"  # 11 s at 20 frames/s played 4x faster: t = 0, 0.2, ..., 11
 
 
+def test_the_ankle_torque_plot_draws_every_row_and_its_centred_mean(walk: tuple[Path, str],
+                                                                   monkeypatch: pytest.MonkeyPatch) -> None:
+    from orchestrator import plots
+
+    table = ResultTable(walk[0])
+    drawn: list = []
+    monkeypatch.setattr(plots, "_save", lambda fig, out: drawn.append(fig))
+    assert plots.plot_ankle_torque(table, walk[0].parent / "torque.png")
+    lines = {line.get_label(): line for line in drawn[0].axes[0].get_lines()}
+    need = table.columns["pendulum.tau_required"]
+    np.testing.assert_array_equal(lines["tau_required, every row"].get_ydata(), need)
+    # on the 1 ms rows the 51 ms centred mean is the mean of the 51 rows around each (away from the ends)
+    expected = np.convolve(need, np.ones(51) / 51, mode="valid")
+    np.testing.assert_allclose(np.asarray(lines["tau_required, 51 ms centred mean"].get_ydata())[25:-25], expected,
+                               rtol=0, atol=1e-12)
+
+
 # A hand-made result of three rows: the kinematics FMU's joint points (waist frame) of a robot
 # standing on straight legs, the feet 0.36 m below the waist, and the gait's waist over the ground.
 # The virtual robot's own waist.x / waist.y come first and are far off: the figure must take the
