@@ -15,6 +15,8 @@ from orchestrator.report import CHATTER_WINDOW, centred_mean
 from orchestrator.result_table import ResultTable
 from orchestrator.stick_figure import COLOURS, LEGS, StickData, StickFigure, waist_position
 
+MEAN_LABEL = f"{CHATTER_WINDOW * 1e3:.0f} ms centred mean"  # the raw rows' moving mean, as drawn
+
 JOINTS = ("hip_roll", "hip_pitch", "knee", "ankle_pitch", "ankle_roll")
 
 
@@ -186,12 +188,12 @@ def plot_ankle_torque(table: ResultTable, out: Path) -> bool:
     ax.fill_between(t, heel, toe, color="tab:green", alpha=0.15, label="feasible (heel min .. toe max)")
     ax.plot(t, toe, color="tab:green", lw=1, label="tau_toe_max")
     ax.plot(t, heel, color="tab:olive", lw=1, label="tau_heel_min")
-    if len(t) > 1 and np.isfinite(need).all():
+    mean = _moving_mean(t, need)
+    if mean is not None:
         # Raw, tau_required carries the servos' pulse quanta (docs/pendulum.md): every row light,
-        # the moving mean of the chatter_rms window over it; the limits are judged on every row.
+        # the moving mean over it; the limits are judged on every row.
         ax.plot(t, need, color="k", lw=0.5, alpha=0.35, label="tau_required, every row")
-        ax.plot(t, centred_mean(t, need, CHATTER_WINDOW)[0][:, 0], color="k", lw=1.2,
-                label=f"tau_required, {CHATTER_WINDOW * 1e3:.0f} ms centred mean")
+        ax.plot(t, mean[:, 0], color="k", lw=1.2, label=f"tau_required, {MEAN_LABEL}")
     else:
         ax.plot(t, need, color="k", lw=1.2, label="tau_required")
     outside = (need > toe) | (need < heel)
@@ -209,6 +211,15 @@ def plot_ankle_torque(table: ResultTable, out: Path) -> bool:
     ax.set_title(f"{table.path.name}: sagittal ankle torque (inverted pendulum)")
     _save(fig, out)
     return True
+
+
+def _moving_mean(t: np.ndarray, values: np.ndarray) -> np.ndarray | None:
+    """The centred moving mean of `values`' columns over the chatter_rms report's window (the content
+    that report counts as chatter is what it leaves out), or None where there is none to draw (one
+    row, or a non-finite value, which the running sums would spread)."""
+    if len(t) < 2 or not np.isfinite(values).all():
+        return None
+    return centred_mean(t, values, CHATTER_WINDOW)[0]
 
 
 def _robust_limits(frame: np.ndarray, signal: np.ndarray, margin: float = 0.02) -> tuple[float, float]:
@@ -275,13 +286,12 @@ def plot_zmp(table: ResultTable, out: Path) -> bool:
     polygons = np.unique(np.stack([x0, x1, y0, y1], axis=1).round(6), axis=0)
     for a, b, c, d in polygons:
         top.add_patch(plt.Rectangle((a, c), b - a, d - c, fill=False, edgecolor="tab:green", alpha=0.6, lw=0.8))
-    path = np.stack([x, y], axis=1)
-    if len(t) > 1 and np.isfinite(path).all():
+    mean = _moving_mean(t, np.stack([x, y], axis=1))
+    if mean is not None:
         # The raw path is mostly the servos' pulse quanta (docs/servo.md): drawn light, with the
-        # moving mean the chatter_rms report subtracts drawn over it.
+        # moving mean drawn over it.
         top.plot(x, y, color="k", lw=0.4, alpha=0.25, label="ZMP, every row")
-        mean, _ = centred_mean(t, path, CHATTER_WINDOW)
-        top.plot(mean[:, 0], mean[:, 1], color="k", lw=1.2, label=f"ZMP, {CHATTER_WINDOW * 1e3:.0f} ms centred mean")
+        top.plot(mean[:, 0], mean[:, 1], color="k", lw=1.2, label=f"ZMP, {MEAN_LABEL}")
         top.legend(loc="upper right", fontsize=7)
     else:
         top.plot(x, y, color="k", lw=0.8, label="ZMP")

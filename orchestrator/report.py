@@ -200,12 +200,7 @@ def chatter_rms(time: np.ndarray, values: np.ndarray, window: float) -> float:
     """RMS of each column of `values` minus its centred moving mean (centred_mean), pooled over the
     columns; only the samples whose whole window lies inside [time[0], time[-1]] count (NaN when
     none does). Time is non-decreasing."""
-    if not window > 0:
-        raise ValueError(f"chatter_rms: the window must be > 0 s, got {window:g}")
-    if not len(time):
-        return float("nan")
-    values = np.asarray(values, dtype=float).reshape(len(time), -1)
     mean, full = centred_mean(time, values, window)
     if not full.any():
         return float("nan")
-    return float(np.sqrt(np.mean((values - mean)[full] ** 2)))
+    return float(np.sqrt(np.mean((np.asarray(values, dtype=float).reshape(mean.shape) - mean)[full] ** 2)))

@@ -27,8 +27,15 @@ def run(tmp_path: Path, scenario: str) -> tuple[float, ResultTable, str]:
     return float(match.group(1)) / 100, table, result.stdout
 
 
-def test_the_fuzzy_controller_keeps_the_zmp_inside(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
-    inside, table, _ = run(tmp_path, "walk_balance")
+@pytest.fixture(scope="module")
+def walk_balance(tmp_path_factory: pytest.TempPathFactory) -> tuple[float, ResultTable, str]:
+    """scenarios/walk_balance.toml as shipped, run once for the module."""
+    return run(tmp_path_factory.mktemp("walk_balance"), "walk_balance")
+
+
+def test_the_fuzzy_controller_keeps_the_zmp_inside(walk_balance: tuple[float, ResultTable, str], tmp_path: Path,
+                                                   monkeypatch: pytest.MonkeyPatch) -> None:
+    inside, table, _ = walk_balance
     assert inside == pytest.approx(table.columns["robot.zmp_inside"].mean(), abs=1e-4)
     assert inside >= 0.99
     assert abs(table.columns["fuzzy.M"]).max() > 0.1  # it does sway the torso
@@ -57,13 +64,14 @@ def test_the_fuzzy_controller_keeps_the_zmp_inside(tmp_path: Path, monkeypatch: 
     assert lines["ZMP, every row"].get_alpha() < 1
 
 
-def test_the_ankle_torque_stays_within_the_soles_limits(tmp_path: Path, robot_params: dict[str, float]) -> None:
+def test_the_ankle_torque_stays_within_the_soles_limits(walk_balance: tuple[float, ResultTable, str],
+                                                        robot_params: dict[str, float]) -> None:
     """Issue 12: the required ankle torque within its toe/heel limits at least as often as before
     (8.05 % of walk_balance outside with the first-order servo and the 0.2 s filters). The limits are
     recomputed here from the recorded pendulum state with eq. 3.23, on the pivot's sole in single
     support and on the extent of both soles in double support, the ankles taken from the
     kinematics FMU's forward kinematics."""
-    _, table, stdout = run(tmp_path, "walk_balance")
+    _, table, stdout = walk_balance
     c = table.columns
     m = sum(v for k, v in robot_params.items() if k.endswith(".mass"))
     x_toe, x_heel = robot_params["robot.foot.toe"], robot_params["robot.foot.heel"]

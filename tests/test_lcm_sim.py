@@ -47,6 +47,13 @@ def lockstep_fraction(scenario: str, tmp_path: Path) -> str:
     return proc.stdout
 
 
+@pytest.fixture(scope="module")
+def lockstep_walk(tmp_path_factory: pytest.TempPathFactory) -> tuple[str, Path]:
+    """walk_balance in lockstep, once for the module: its summary and its result file."""
+    out = tmp_path_factory.mktemp("lockstep")
+    return lockstep_fraction("walk_balance.toml", out), out / "walk_balance.csv"
+
+
 def rate(times: list[float]) -> float:
     t = np.array(times)
     t = t[(t > t[0] + 1.0) & (t < t[-1] - 1.0)]  # the steady part
@@ -128,8 +135,7 @@ def test_heartbeats_running_without_faults(sim_lcm: SimRun) -> None:
                                                                    f"in {last.steps} steps ({host})"
 
 
-def test_zmp_inside_as_in_lockstep(sim_lcm: SimRun,
-                                   tmp_path: Path) -> None:
+def test_zmp_inside_as_in_lockstep(sim_lcm: SimRun, lockstep_walk: tuple[str, Path]) -> None:
     """The ZMP stays inside the support polygon over LCM as in the lockstep walk, within 1
     percentage point. They differ at all because each node samples the latest message of its
     inputs in real time instead of the master's exact order: a tick the gait misses is merged
@@ -137,7 +143,7 @@ def test_zmp_inside_as_in_lockstep(sim_lcm: SimRun,
     step falls, not on the master's grid. On a starved host (the module's doc) the loop runs
     late and merged: there it is only held to closing the loop (at least 80 %; open loop: 64 %)."""
     rec, host = sim_lcm.rec, sim_lcm.host
-    summary = lockstep_fraction("walk_balance.toml", tmp_path)
+    summary = lockstep_walk[0]
     lockstep = float(re.search(r"time the ZMP is inside the support polygon: ([\d.]+)%", summary).group(1)) / 100
     zmp = rec.decoded("ZMP")
     assert len(zmp) >= 0.25 * 50 * 22, len(zmp)
@@ -153,7 +159,7 @@ def test_zmp_inside_as_in_lockstep(sim_lcm: SimRun,
 
 
 def test_the_pendulum_node_spans_both_soles_in_double_support(sim_lcm: SimRun, robot_params: dict[str, float],
-                                                             tmp_path: Path) -> None:
+                                                             lockstep_walk: tuple[str, Path]) -> None:
     """The pendulum node takes the phase from GAIT_STATE and the other ankle from LEG_KINEMATICS: in
     double support (the gait's latest phase before the torque message) its rear edge is the trailing
     sole's heel, the step length (4 cm) behind the pivot's, as often as in the lockstep walk (not
@@ -162,8 +168,7 @@ def test_the_pendulum_node_spans_both_soles_in_double_support(sim_lcm: SimRun, r
     neighbouring phase."""
     rec, host = sim_lcm.rec, sim_lcm.host
     x_toe, x_heel = robot_params["robot.foot.toe"], robot_params["robot.foot.heel"]
-    lockstep_fraction("walk_balance.toml", tmp_path)
-    table = ResultTable(tmp_path / "walk_balance.csv")
+    table = ResultTable(lockstep_walk[1])
     double_rows = table.columns["gait.phase"] == 0
     expected = float(np.mean(np.abs(table.columns["pendulum.edge_rear"][double_rows] - (x_heel + 0.04)) < 0.005))
     gait = rec.decoded("GAIT_STATE")

@@ -1,8 +1,8 @@
 // The kinematics FMU: forward kinematics of both legs and the whole-robot centre of mass, as a
 // pure feedthrough (no state): joint angles in, foot poses, joint points and the CoM out, plus the
 // sagittal vector from the support leg's ankle to the hip centre and the other ankle's offset
-// from it (for the pendulum FMU). The
-// parameters are the robot description (robot_params.hpp), their start values the default robot.
+// from it (for the pendulum FMU). The parameters are the robot description (robot_params.hpp),
+// their start values the default robot.
 #include "dany/default_robot.hpp"
 #include "dany/fmu/model.hpp"
 #include "dany/kinematics.hpp"

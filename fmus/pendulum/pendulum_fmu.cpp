@@ -1,9 +1,10 @@
 // The pendulum FMU: the sagittal inverted pendulum of the support leg (thesis 4.3.1). Inputs: the
 // support ankle-to-hip vector (from kinematics.support.ankle_to_hip.*), the support leg (from
 // gait.support_leg), and for double support the phase (gait.phase) and the other ankle's offset
-// (kinematics.support.ankle_to_other_ankle.x). The input set for the step ending at t + h is the sample at t + h; the
-// outputs are functions of the samples so far (no direct feedthrough), theta_dot and theta_ddot
-// their backward differences, restarted when the support leg changes. docs/pendulum.md.
+// (kinematics.support.ankle_to_other_ankle.x). The input set for the step ending at t + h is the
+// sample at t + h; the outputs are functions of the samples so far (no direct feedthrough),
+// theta_dot and theta_ddot their backward differences, restarted when the support leg changes.
+// docs/pendulum.md.
 #include "dany/default_robot.hpp"
 #include "dany/fmu/model.hpp"
 #include "dany/kinematics.hpp"
